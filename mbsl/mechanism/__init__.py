@@ -22,6 +22,9 @@ from .spatial import SpatialLowering  # noqa: F401
 GEOMETRIES = {"planar": PlanarLowering, "spatial": SpatialLowering}
 
 COORDINATES = ("x", "y", "z")
+#: A spatial body's frame axes in world coordinates: a unit vector each (a 5-DOF arm's tool
+#: axis, a point of the sphere S^2 with 2 freedoms)
+DIRECTIONS = ("x_axis", "y_axis", "z_axis")
 
 
 @dataclass(frozen=True)
@@ -106,7 +109,7 @@ class Names:
         elif base in self.bodies or base == GROUND:
             what = f"body '{base}'"
             valid = COORDINATES[: self.dim] + (("angle",) if self.geometry == "planar"
-                                               else ("orientation",))
+                                               else ("orientation",) + DIRECTIONS)
         elif base in self.joints:
             raise MbslError(f"'{name}': joint '{base}' has no quantities of its own; its "
                             f"variable is '{base}' itself", span, file=file)
@@ -120,6 +123,9 @@ class Names:
         if attr == "z" and self.geometry == "planar":
             raise MbslError(f"'.z' in a planar mechanism: a planar {what.split()[0]} has .x and "
                             ".y only", span, file=file)
+        if attr in DIRECTIONS and self.geometry == "planar":
+            raise MbslError(f"'.{attr}' in a planar mechanism: a planar body's orientation "
+                            f"is its angle, {base}.angle", span, file=file)
         if attr == "orientation" and self.geometry == "planar":
             raise MbslError(f"'.orientation' in a planar mechanism: a planar body's orientation "
                             f"is its angle, {base}.angle", span, file=file)

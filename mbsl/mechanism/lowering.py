@@ -92,11 +92,14 @@ class Lowering:
     (``P.x``, ``B.angle``, ``J``) to the span that asks for it; ``bounds`` maps
     quantities to (lo, hi, span) search ranges; ``limits`` maps distance joints to the
     (lo, hi) of their limit; ``soft`` holds required quantities that may be absent (a
-    translating body's angle, asked for as part of its pose)."""
+    translating body's angle, asked for as part of its pose); ``roles`` the required
+    quantities a role (output, input, singular wrt, --wrt) names."""
 
     def __init__(self, model: Model, required: dict, bounds: dict, limits: dict,
-                 values: dict, file: str, soft: frozenset = frozenset()):
+                 values: dict, file: str, soft: frozenset = frozenset(),
+                 roles: frozenset = frozenset()):
         self.m = model
+        self.roles = roles
         self.dim = model.dim
         self.axes = AXES[: self.dim]
         self.required = required

@@ -40,6 +40,7 @@ from .lowering import ONE, ZERO, Lowering, Quantity
 from .model import Joint, unit_vector
 
 FRAME = ("u", "v", "w")
+DIRECTIONS = ("x_axis", "y_axis", "z_axis")  # the frame's axes u, v, w as quantities
 
 
 def rotation(axis, c, s):
@@ -100,6 +101,8 @@ class SpatialLowering(Lowering):
             else:
                 self.frames[rep] = Frame("free", _frame_names(rep), origin=Origin(
                     "mechanism", f"rotation of body {rep}", m.body(rep).span))
+        posed = self.posed_classes()
+        self.attached: set[str] = set()  # tree joints written as closures (see attach)
         for edge in m.tree:
             j = m.joint(edge.joint)
             child, parent = self.class_of[edge.child], self.class_of[edge.parent]
@@ -113,11 +116,15 @@ class SpatialLowering(Lowering):
             sign = 1 if edge.child == j.second.body else -1
             origin = Origin("mechanism", f"rotation of body {child} through {j.kind} {j.name}",
                             j.span)
+            if child in posed:
+                self.attach(j, child, parent, sign)
+                continue
             self.frames[child] = Frame(j.kind, _frame_names(child), j.name, parent, sign, origin)
             if j.kind == "revolute":
                 self.add_angle(j, j.name, j.names)
                 self.joint_angles[j.name] = (j.name,)
-                if parent in self.fixed and f"{child}.orientation" not in self.required:
+                if parent in self.fixed and not any(f"{child}.{a}" in self.required for a in
+                                                    ("orientation",) + DIRECTIONS):
                     # turning from a fixed frame: the axes are linear in J's cosine and sine,
                     # no variables needed
                     c, s = self.angle_symbols(j.name)
@@ -151,6 +158,45 @@ class SpatialLowering(Lowering):
                                          defined=True))
                 self.joint_angles[j.name] = (j.name,)
                 self.defined_angles.append(j)
+
+    def posed_classes(self) -> set:
+        """The classes whose orientation (or a frame axis) a role names: the map of interest
+        goes to SO(3) (or S^2), so their frames are written as a free rotation, whose six
+        equations are in the frame's own variables and get no multiplier (the zero-row rule,
+        as for an angle's circle), tied to the parent by the joint's own constraints."""
+        out = set()
+        for key in self.roles:
+            base, _, attr = key.partition(".")
+            if attr == "orientation" or attr.endswith("_axis"):
+                out.add(self.class_of[base])
+        return out - self.fixed
+
+    def attach(self, j: Joint, child: str, parent: str, sign: int):
+        """A tree joint whose child's orientation is of interest: the child's frame is free
+        (u.u = 1, v.v = 1, u.v = 0, w = u x v: exactly SO(3)) and the joint adds exactly the
+        constraints it imposes, as a joint closing a loop does: for a revolute joint the two
+        axis equations and the axis agreement d = 1 (2 constraints), and its angle's cosine
+        and sine defined from the two frames (their circle is implied: no equation for it);
+        for a universal joint the perpendicular axes (1 constraint)."""
+        origin = Origin("mechanism", f"rotation of body {child} (free, held by {j.kind} "
+                                     f"{j.name})", j.span)
+        self.frames[child] = Frame("attached", _frame_names(child), j.name, parent, sign,
+                                   origin)
+        self.attached.add(j.name)
+        if j.kind == "revolute":
+            cos, sin = j.names or (f"c_{j.name}", f"s_{j.name}")
+            self.angles.append(Angle(j.name, cos, sin, self.joint_origin(j, "angle of"),
+                                     defined=True))
+            self.joint_angles[j.name] = (j.name,)
+            self.defined_angles.append(j)
+            return
+        wanted = [n for n in (f"{j.name}_1", f"{j.name}_2") if n in self.required]
+        if wanted:
+            raise MbslError(f"the angles of universal joint '{j.name}' are not variables when "
+                            f"the orientation of body '{child}' is of interest: its frame is "
+                            "then a free rotation held by the joint's one constraint; limit or "
+                            "name the angles of a revolute joint instead",
+                            self.required[wanted[0]], [Note("the joint is declared here", j.span)])
 
     def add_angle(self, j: Joint, name: str, names):
         cos, sin = names or (f"c_{name}", f"s_{name}")
@@ -203,14 +249,14 @@ class SpatialLowering(Lowering):
             for axis in self.cross_frames[j.name]:
                 for n in axis:
                     self.unit_var(n, "var", cross_origin)
-        if j.kind == "revolute" and j.name in self.closure_names:
+        if j.kind == "revolute" and (j.name in self.closure_names or j.name in self.attached):
             self.variables.append(Variable(f"d_{j.name}", ZERO, sympy.Integer(2), "var",
                                            self.joint_origin(j, "axis agreement of")))
 
     # ------------------------------------------------------------ equations
     def emit_rotation_equations(self):
         for rep, f in self.frames.items():
-            if f.kind == "free":
+            if f.kind in ("free", "attached"):
                 u, v, w = f.columns()
                 origin = f.origin
                 self.eq(dot(u, u) - 1, origin, "u.u = 1")
@@ -218,6 +264,9 @@ class SpatialLowering(Lowering):
                 self.eq(dot(u, v), origin, "u.v = 0")
                 for wi, ci, axis in zip(w, cross(u, v), "xyz"):
                     self.eq(wi - ci, origin, f"w{axis} = (u x v){axis}")
+                if f.kind == "attached":
+                    j = self.m.joint(f.joint)
+                    self.close_orientation(j, self.joint_origin(j, "orientation of"))
             elif f.kind == "revolute" and f.names is not None:
                 j = self.m.joint(f.joint)
                 c, s = self.angle_symbols(j.name)
@@ -284,13 +333,16 @@ class SpatialLowering(Lowering):
             f = self.frames[self.class_of[b.name]]
             names = () if f.names is None else tuple(n for axis in f.names for n in axis)
             self.quantities[f"{b.name}.orientation"] = Quantity("orientation", ZERO, names)
+            for k, axis in enumerate("xyz"):
+                self.quantities[f"{b.name}.{axis}_axis"] = Quantity("direction", ZERO,
+                                                                    names[3 * k: 3 * k + 3])
         for j in self.m.joints:
             for name in self.joint_angles.get(j.name, ()):
                 a = next(a for a in self.angles if a.name == name)
                 self.quantities[name] = Quantity("angle", sympy.Symbol(name), (a.cos, a.sin))
         for name, span in self.required.items():
             q = self.quantities.get(name)
-            if q is not None and q.kind == "orientation" and not q.variables \
+            if q is not None and q.kind in ("orientation", "direction") and not q.variables \
                     and name not in self.soft:
                 raise MbslError(f"body '{name.split('.')[0]}' keeps the world's orientation "
                                 f"({self.why_fixed(name.split('.')[0])}): it is not a variable",

@@ -204,26 +204,32 @@ class _Lowerer:
         return False
 
     # ----------------------------------------------------------- mechanism
-    def required_quantities(self) -> tuple[dict, set]:
+    def required_quantities(self) -> tuple[dict, set, set]:
         """The quantities that must be variables: those a role, singular wrt, --wrt, a
-        bound, a section or a distance limit names (spec: mechanisms, quantities)."""
+        bound, a section or a distance limit names (spec: mechanisms, quantities); and the
+        ones a role or the wrt set names (a spatial body's orientation there is a point of
+        SO(3): the geometry represents it so that the rows saying "this is a rotation" are
+        in its own variables only)."""
         required: dict[str, Optional[Span]] = {}
         soft: set[str] = set()  # a body's angle, asked for as part of its pose
+        roles: set[str] = set()
 
-        def add(name: str, span: Optional[Span]):
+        def add(name: str, span: Optional[Span], role: bool = False):
             key = self.mnames.key(name, span, self.file)
             if key is None:
                 return
             parts = self.mnames.expand(key)
             for k in parts:
                 required.setdefault(k, span)
+                if role:
+                    roles.add(k)
                 if len(parts) > 1 and k.endswith((".angle", ".orientation")):
                     soft.add(k)
 
         for st in self.program.statements:
             if isinstance(st, (S.RoleStmt, S.SingularStmt)):
                 for ident in st.names:
-                    add(ident.name, ident.span)
+                    add(ident.name, ident.span, True)
             elif isinstance(st, S.BoundItem):
                 add(st.quantity.name, st.quantity.span)
             elif isinstance(st, S.SectionItem):
@@ -239,10 +245,10 @@ class _Lowerer:
                 (("none",), ("outputs",), ("inputs",)):
             for n in self.options.wrt:
                 try:
-                    add(n, None)
+                    add(n, None, True)
                 except MbslError as err:  # no span to show: say where the name came from
                     raise MbslError(f"--wrt: {err.message}", file=self.file) from None
-        return required, soft
+        return required, soft, roles
 
     def bound_ranges(self) -> dict:
         bounds: dict[str, tuple] = {}
@@ -266,6 +272,9 @@ class _Lowerer:
                 raise MbslError(f"'{q.name}' is an orientation: hold it with 'section "
                                 f"{q.name} = rot(AXIS, ANGLE)'; its axes' components already "
                                 "range over [-1, 1]", q.span)
+            if key.endswith("_axis") and "." in key:
+                raise MbslError(f"'{q.name}' is a direction (a unit vector): its components "
+                                "already range over [-1, 1]", q.span)
             if key.endswith(".angle") or self.mnames.is_angle_joint(key):
                 raise MbslError(f"'{q.name}' is an angle: restrict it with 'limit {q.name} in "
                                 "[LO, HI]'; its cosine and sine already range over [-1, 1]",
@@ -306,11 +315,11 @@ class _Lowerer:
         builder = ModelBuilder(self.program.statements, self.file, self.program.source_of,
                                self.constant_expr, lambda v: v.xreplace(self.const_values))
         model = builder.build()
-        required, soft = self.required_quantities()
+        required, soft, roles = self.required_quantities()
         bounds = self.bound_ranges()
         limits = self.joint_limits()
         low = GEOMETRIES[model.geometry](model, required, bounds, limits, self.const_values,
-                                         self.file, soft).run()
+                                         self.file, soft, frozenset(roles)).run()
         self.lowering = low
         # the angles in the order of their variables, so the circles follow the variables
         # (as in a file of equations, where both follow the declarations)
@@ -374,6 +383,9 @@ class _Lowerer:
         if q.kind == "orientation":
             raise MbslError(f"'{name}' is an orientation, not a number: it can only be held by "
                             f"'section {name} = rot(AXIS, ANGLE)'", e.span)
+        if q.kind == "direction":
+            raise MbslError(f"'{name}' is a direction (a unit vector), not a number: name it in "
+                            "a role (output, input, singular wrt)", e.span)
         if q.kind == "angle":
             if mode != "angle":
                 via = (f" or its variables {q.variables[0]}, {q.variables[1]}"
