@@ -451,6 +451,11 @@ def _run_trace(args, reporter: "_Reporter") -> int:
         f"{'curves' if result.dimension == 1 else 'points'} from {result.seeds_converged} of "
         f"{result.seeds_tried} seeds, {result.seconds:.1f} s" + drawn
         + "".join(f"; wrote {p}" for p, _ in outputs) + "\n")
+    if system.limits and result.dimension == 1:
+        # the report's method: the set is the singularities and the joints at their limits
+        from .trace import causes_sentence, limit_causes
+        sys.stdout.write("  " + causes_sentence(limit_causes(system, num, result), "curves")
+                         + "\n")
     if agreement is not None:
         from .boxes import report
         sys.stdout.write(report(agreement, sol, result, num, xy, angles, rename))

@@ -49,7 +49,7 @@ class JointPic:
     kind: str
     a: np.ndarray  # the first end, world coordinates
     b: np.ndarray  # the second end
-    direction: Optional[np.ndarray] = None  # prismatic: unit direction, world frame
+    direction: Optional[np.ndarray] = None  # prismatic, spatial revolute: unit direction
     first_body: str = ""
     second_body: str = ""
 
@@ -127,7 +127,7 @@ class Geometry:
         for name, kind, a, b in drawing["joints"]:
             j = model.joint(name)
             direction = None
-            if kind == "prismatic":
+            if kind == "prismatic" or (kind == "revolute" and name in drawing["directions"]):
                 direction = pair(drawing["directions"][name])
             self._joints.append((name, kind, pair(a), pair(b), direction,
                                  j.first.body, j.second.body))
@@ -616,8 +616,15 @@ def draw_scene3d(ax, scene: Scene, labels: bool = True, font: float = 8.0):
                                                  edgecolor=colour, linewidth=1.2, alpha=0.6))
         elif len(pts) == 2:
             ax.plot(*pts.T, color=colour, linewidth=4, solid_capstyle="round")
+    pts = scene.all_points()
+    size = float(np.max(pts.max(axis=0) - pts.min(axis=0))) if len(pts) else 1.0
     for j in scene.joints:
         seg = np.array([j.a, j.b], dtype=float)
+        if j.kind == "revolute" and j.direction is not None:
+            # the joint's axis, a short dash-dotted line through the joint
+            half = 0.07 * (size or 1.0)
+            axis = np.array([j.b - half * j.direction, j.b + half * j.direction])
+            ax.plot(*axis.T, color="0.3", linewidth=1.0, linestyle="-.")
         if j.kind == "leg":
             ax.plot(*seg.T, color=INK, linewidth=2.2, linestyle=(0, (4, 2)))
         elif j.kind == "rod":

@@ -714,3 +714,88 @@ def csv_text(result: TraceResult) -> str:
         for p in piece:
             lines.append(",".join([str(label + 1), str(k)] + [repr(float(v)) for v in p]))
     return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------- which singularity
+def limit_causes(system, num: NumericSystem, result: TraceResult, tol: float = 1e-6) -> list:
+    """For each traced piece, the joint limits it lies on: [(joint or label, "lower"|"upper"),
+    ...], None for a piece of one point (an empty list: an interior singularity, dPhi_z singular with every joint inside its
+    limits). The report's method turns a limit into a slack variable whose circle meets
+    the singularity set where the joint reaches the limit: a distance limit's slack cosine
+    is 0 there (its sine -1 at the lower end, +1 at the upper), an angle limit's slack t
+    is 0 (the shifted angle at -alpha or +alpha). A piece is on a limit where most of its
+    points are (a curve may cross from one cause to another only at its end points)."""
+    names = set(num.names)
+
+    def label(lim) -> str:
+        """What the limit is on, as written ('limit j2 in [...]': j2), else its label."""
+        words = lim.origin.description.split()
+        if len(words) >= 3 and words[0] == "limit" and words[2] == "in":
+            return words[1]
+        return lim.variable or lim.label
+    angle_vars = {a.name: (a.cos, a.sin) for a in system.angles}
+    values = system.constant_values()
+    out = []
+    for piece in result.pieces:
+        if len(piece) < 2:  # an isolated point (where two limits meet): no curve to classify
+            out.append(None)
+            continue
+        causes = []
+        for lim in system.limits:
+            if lim.kind == "distance":
+                if lim.cos_name not in names or lim.sin_name not in names:
+                    continue
+                c = piece[:, num.index(lim.cos_name)]
+                s = piece[:, num.index(lim.sin_name)]
+                at = np.abs(c) < tol
+                if at.mean() > 0.5:
+                    causes.append((label(lim), "upper" if np.median(s[at]) > 0 else "lower"))
+                continue
+            if lim.sin_name not in names:
+                continue
+            at = np.abs(piece[:, num.index(lim.sin_name)]) < tol
+            if at.mean() <= 0.5:
+                continue
+            # which end: the sign of the shifted angle theta - mu, theta the limited
+            # expression (its angles' combination plus its constant), mu the limit's centre
+            mu = _value((lim.lo + lim.hi) / 2, values)
+            theta = np.full(int(at.sum()), _value(lim.shift, values))
+            known = True
+            for angle, k in lim.angle_terms:
+                cs = angle_vars.get(angle)
+                if cs is None or cs[0] not in names or cs[1] not in names:
+                    known = False
+                    break
+                rows = piece[at]
+                theta = theta + k * np.arctan2(rows[:, num.index(cs[1])],
+                                               rows[:, num.index(cs[0])])
+            if not known:
+                causes.append((label(lim), "a"))
+                continue
+            shifted = np.angle(np.exp(1j * (theta - mu)))
+            causes.append((label(lim), "upper" if np.median(shifted) > 0 else "lower"))
+        out.append(causes)
+    return out
+
+
+def _value(e, values) -> float:
+    import sympy
+    return float(sympy.N(sympy.sympify(e).xreplace(values)))
+
+
+def causes_sentence(causes: list, unit: str) -> str:
+    """'35 curves by cause: 1 interior singularity (no joint at a limit), 34 at a joint
+    limit (j1: 22, j2: 16, j3: 16; 26 of them at two or more limits)' from limit_causes."""
+    from collections import Counter
+    curves = [c for c in causes if c is not None]
+    interior = sum(1 for c in curves if not c)
+    limited = [c for c in curves if c]
+    per_joint = Counter(label for c in limited for label in {label for label, _ in c})
+    text = (f"{len(curves)} {unit} by cause: {interior} interior singularit"
+            f"{'y' if interior == 1 else 'ies'} (no joint at a limit), {len(limited)} at a "
+            "joint limit")
+    if limited:
+        several = sum(1 for c in limited if len(c) > 1)
+        text += " (" + ", ".join(f"{k}: {n}" for k, n in sorted(per_joint.items()))
+        text += f"; {several} of them at two or more limits)" if several else ")"
+    return text

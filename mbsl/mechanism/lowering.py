@@ -570,6 +570,12 @@ class Lowering:
                                                    {(self.rotating(j.first.body), None):
                                                     list(j.along)}))
                       for j in self.m.joints if j.kind == "prismatic"}
+        if self.dim == 3:  # spatial revolute joints: the axis, turned likewise
+            for j in self.m.joints:
+                if j.kind == "revolute":
+                    axis = list(j.axis or (ZERO, ZERO, ONE))
+                    directions[j.name] = self.coords(Position(
+                        zero, None, {(self.rotating(j.first.body), None): axis}))
         return {"bodies": bodies, "joints": joints, "points": points, "directions": directions,
                 "dim": self.dim}
 
