@@ -97,6 +97,23 @@ class TraceResult:
 
 
 # ----------------------------------------------------------------- seeds
+def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The minimum-norm solution of jac·dx = -f: by the normal equations
+    dx = -jacᵀ (jac jacᵀ)⁻¹ f (a 109×110 system: 0.26 ms, against 2.0 ms for the SVD of
+    lstsq), checked by its residual; where jac is rank-deficient or ill-conditioned (a
+    crossing of branches, a point of the boundary) the SVD's least-squares step."""
+    m, n = jac.shape
+    if m <= n:
+        try:
+            dx = -jac.T @ np.linalg.solve(jac @ jac.T, f)
+        except np.linalg.LinAlgError:
+            dx = None
+        if dx is not None and np.all(np.isfinite(dx)) and \
+                np.linalg.norm(jac @ dx + f) <= 1e-9 * (np.linalg.norm(f) + 1e-300):
+            return dx
+    return np.linalg.lstsq(jac, -f, rcond=None)[0]
+
+
 def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
                   clip: bool = False) -> np.ndarray:
     """Minimum-norm Newton steps (Gauss-Newton on an under-determined system); with clip,
@@ -105,7 +122,7 @@ def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
         f = num.F(x)
         if np.max(np.abs(f), initial=0.0) < 1e-14:
             break
-        dx = np.linalg.lstsq(num.J(x), -f, rcond=None)[0]
+        dx = min_norm_step(num.J(x), f)
         x = x + dx
         if clip:
             x = np.clip(x, num.lo, num.hi)
@@ -138,7 +155,7 @@ def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True) -> Option
         wide = np.where(hi > lo, hi, lo + 1e-12)  # least_squares needs lo < hi
         try:
             sol = least_squares(num.F, np.clip(x0, lo, wide), jac=num.J, bounds=(lo, wide),
-                                method="trf", x_scale="jac", max_nfev=25)
+                                method="trf", x_scale="jac", max_nfev=25, tr_solver="lsmr")
         except (ValueError, np.linalg.LinAlgError, FloatingPointError):
             return None
         if not np.all(np.isfinite(sol.fun)) or np.max(np.abs(sol.fun), initial=0.0) > 1e-3:

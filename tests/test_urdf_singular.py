@@ -1,0 +1,201 @@
+"""Real robots' singularities from their URDF files, against Pinocchio as the oracle.
+
+Pinocchio reads the same URDF and computes the tip's 6xN frame Jacobian; nothing of the
+compiler is used to compute it. Checked:
+
+- UR5 with four joints fixed by sections: every traced point is singular for Pinocchio
+  (relative sigma_min of its 6x6 Jacobian below 1e-6), and every sign change of det J on
+  a grid over the two free joints is near a traced point: the wrist (sin q5 = 0), elbow
+  (sin q3 = 0) and shoulder curves, both ways;
+- generic configurations are not singular for either;
+- Panda (7 joints with real limits, tip panda_link7) with four joints fixed: every traced
+  point is either singular for Pinocchio (rank of the 6x7 Jacobian below 6, the
+  singularities of the map to SE(3)) or has a joint at a limit, and trace says which.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import IN_CI
+from mbsl.driver import compile_text
+from mbsl.frontend.urdf import import_text
+from mbsl.numeric import NumericSystem
+from mbsl.trace import limit_causes, trace
+
+URDF = Path(__file__).resolve().parent / "urdf"
+
+
+def pinocchio():
+    try:
+        import pinocchio as pin
+    except ImportError:
+        if IN_CI:
+            pytest.fail("needs Pinocchio (pip install pin), and CI is set: it must run")
+        pytest.skip("needs Pinocchio: pip install pin")
+    return pin
+
+
+def relative_smin(m: np.ndarray) -> float:
+    s = np.linalg.svd(m, compute_uv=False)
+    return float(s[-1] / s[0])
+
+
+class Oracle:
+    """Pinocchio's frame Jacobian of a link, as a function of joint values by name."""
+
+    def __init__(self, path: Path, tip: str):
+        pin = pinocchio()
+        self.pin = pin
+        self.model = pin.buildModelFromUrdf(str(path))
+        self.data = self.model.createData()
+        self.frame = self.model.getFrameId(tip)
+
+    def jacobian(self, joints: dict) -> np.ndarray:
+        pin, model = self.pin, self.model
+        q = pin.neutral(model)
+        for name, value in joints.items():
+            j = model.joints[model.getJointId(name)]
+            if j.nq == 2:  # continuous: cos, sin
+                q[j.idx_q:j.idx_q + 2] = (np.cos(value), np.sin(value))
+            else:
+                q[j.idx_q] = value
+        jac = pin.computeFrameJacobian(model, self.data, q, self.frame,
+                                       pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return np.asarray(jac)
+
+
+def traced(path: Path, section: str, tip=None):
+    imported = import_text(path.read_text(), path.name, tip=tip)
+    system = compile_text(imported.text + f"section {section}\n", path.stem + ".mbs")
+    num = NumericSystem.from_system(system)
+    return system, num, trace(num, 200, 0.05, 0)
+
+
+def joint_values(num, x, joints) -> dict:
+    return {j: float(np.arctan2(x[num.index(f"s_{j}")], x[num.index(f"c_{j}")]))
+            for j in joints}
+
+
+# ------------------------------------------------------------------------ UR5
+UR5 = URDF / "ur5_joint_limited_robot.urdf"
+UR5_JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+              "wrist_2_joint", "wrist_3_joint")
+UR5_FIXED = {"shoulder_pan_joint": 0.3, "shoulder_lift_joint": -1.0, "wrist_1_joint": 0.5,
+             "wrist_3_joint": 0.2}
+UR5_SECTION = ", ".join(f"{k} = {v}" for k, v in UR5_FIXED.items())
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    oracle = Oracle(UR5, "wrist_3_link")
+    system, num, result = traced(UR5, UR5_SECTION)
+    return oracle, num, result
+
+
+def test_ur5_traced_points_are_singular_for_pinocchio(ur5):
+    oracle, num, result = ur5
+    pts = result.points
+    assert len(pts) > 500
+    for x in pts[:: max(1, len(pts) // 400)]:
+        q = joint_values(num, x, UR5_JOINTS)
+        for k, v in UR5_FIXED.items():
+            assert abs(q[k] - v) < 1e-8
+        assert relative_smin(oracle.jacobian(q)) < 1e-6, q
+
+
+def test_ur5_every_sign_change_of_det_j_is_traced(ur5):
+    """det J over a grid of (elbow, wrist 2): each sign change between two neighbours is
+    a crossing of the singular set, and must be near a traced point."""
+    oracle, num, result = ur5
+    free = np.array([list(joint_values(num, x, ("elbow_joint", "wrist_2_joint")).values())
+                     for x in result.points])
+    grid = np.linspace(-np.pi + 0.02, np.pi - 0.02, 41)
+    det = np.array([[np.linalg.det(oracle.jacobian({**UR5_FIXED, "elbow_joint": a,
+                                                    "wrist_2_joint": b}))
+                     for b in grid] for a in grid])
+    step = grid[1] - grid[0]
+
+    def near(a, b):
+        d = np.abs(free - [a, b])
+        d = np.minimum(d, 2 * np.pi - d)
+        return np.min(np.max(d, axis=1)) < 1.5 * step
+
+    changes = 0
+    for i in range(len(grid)):
+        for k in range(len(grid)):
+            for di, dk in ((1, 0), (0, 1)):
+                if i + di < len(grid) and k + dk < len(grid) and \
+                        det[i, k] * det[i + di, k + dk] < 0:
+                    changes += 1
+                    a = 0.5 * (grid[i] + grid[i + di])
+                    b = 0.5 * (grid[k] + grid[k + dk])
+                    assert near(a, b), (a, b)
+    # the wrist line j5 = 0, the elbow line j3 = 0 and the two shoulder lines cross the
+    # grid's inside (j5 = pi and j3 = pi lie on its edge, where the angles wrap)
+    assert changes >= 4 * 30
+
+
+def test_ur5_generic_configurations_are_regular_for_both():
+    oracle = Oracle(UR5, "wrist_3_link")
+    imported = import_text(UR5.read_text(), UR5.name)
+    system = compile_text(imported.text, "ur5.mbs")
+    rng = np.random.default_rng(4)
+    regular = 0
+    for q in rng.uniform(-np.pi, np.pi, (20, 6)):
+        s = relative_smin(oracle.jacobian(dict(zip(UR5_JOINTS, q))))
+        regular += s > 1e-2
+    assert regular >= 15
+    assert system.rank.expected_dimension == 5
+
+
+# ---------------------------------------------------------------------- Panda
+PANDA = URDF / "panda.urdf"
+PANDA_JOINTS = tuple(f"panda_joint{k}" for k in range(1, 8))
+
+
+@pytest.fixture(scope="module")
+def panda():
+    oracle = Oracle(PANDA, "panda_link7")
+    # four of seven fixed: the map to SE(3) is singular on a set of dimension 5 (the 6x7
+    # Jacobian loses rank in codimension 2 of C, and a joint at a limit leaves a 6x6 one
+    # singular in codimension 1 of its face), so the section is curves
+    fixed = {"panda_joint1": 0.2, "panda_joint3": -0.4, "panda_joint5": 0.1,
+             "panda_joint7": 0.5}
+    system, num, result = traced(PANDA, ", ".join(f"{k} = {v}" for k, v in fixed.items()),
+                                 tip="panda_link7")
+    return oracle, system, num, result
+
+
+def test_panda_traced_set_is_singular_or_at_a_limit(panda):
+    oracle, system, num, result = panda
+    assert len(result.points) > 100
+    causes = limit_causes(system, num, result)
+    limits = {lim.origin.description.split()[1]: (float(lim.lo), float(lim.hi))
+              for lim in system.limits}
+    singular_pieces = limit_pieces = 0
+    for piece, cause in zip(result.pieces, causes):
+        for x in piece[:: max(1, len(piece) // 20)]:
+            q = joint_values(num, x, PANDA_JOINTS)
+            at_limit = any(min(abs(q[j] - lo), abs(q[j] - hi)) < 1e-6
+                           for j, (lo, hi) in limits.items())
+            singular = relative_smin(oracle.jacobian(q)) < 1e-6
+            assert singular or at_limit, q
+        if cause:  # trace names limits: the joints named are at them
+            limit_pieces += 1
+            for joint, end in cause:
+                lo, hi = limits[joint]
+                q = joint_values(num, piece[len(piece) // 2], PANDA_JOINTS)
+                assert abs(q[joint] - (hi if end == "upper" else lo)) < 1e-6
+        elif cause == []:
+            singular_pieces += 1
+            q = joint_values(num, piece[len(piece) // 2], PANDA_JOINTS)
+            assert relative_smin(oracle.jacobian(q)) < 1e-6
+    assert limit_pieces >= 1
