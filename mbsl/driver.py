@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Optional
 
 from .errors import MbslError
-from .frontend.mbs import decode, parse
+from .frontend.mbs import append_sections, decode, parse, parse_sections
 from .ir import System
 from .passes import PIPELINE, Options, run_pipeline
 
@@ -46,15 +46,27 @@ def read_source(path: str, frontend: Optional[str] = None) -> str:
 
 def compile_text(text: str, file: str = "<input>", options: Options = Options(),
                  frontend: Optional[str] = None) -> System:
-    """Compile source text; the format is ``frontend`` or chosen by the file's extension."""
+    """Compile source text; the format is ``frontend`` or chosen by the file's extension.
+    options.sections (--section) are appended to the file's statements: a front end that
+    writes MBSL text and compiles it here gets them the same way."""
     if frontend_for(file, frontend) == "cuik":
         from .frontend import cuik
         system = cuik.load(text, file, options.wrt)
+        if options.sections:
+            system = _cuik_sections(system, options.sections)
         for _name, fn, enabled in PIPELINE:
             if enabled(options):
                 system = fn(system)
         return system
-    return run_pipeline(parse(text, file), options)
+    return run_pipeline(append_sections(parse(text, file), options.sections), options)
+
+
+def _cuik_sections(system: System, texts) -> System:
+    """--section on an imported .cuik system: the texts in MBSL's syntax, over the file's
+    variables and constants."""
+    from .passes.lower import sections_of_system
+    items, sources = parse_sections(texts)
+    return sections_of_system(system, items, sources)
 
 
 def compile_file(path: str, options: Options = Options(), text: Optional[str] = None,

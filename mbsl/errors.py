@@ -30,6 +30,12 @@ class Span:
     def __str__(self) -> str:
         return f"{self.file}:{self.line}:{self.column}"
 
+    @property
+    def on_command_line(self) -> bool:
+        """A span in the text of a command-line flag, not of a file: its pseudo-file is the
+        flag and its index ('--section 2'), which no file given on the command line is."""
+        return self.file.startswith("--")
+
     def to(self, other: "Span") -> "Span":
         """The span from the start of self to the end of other."""
         return Span(self.file, self.line, self.column, other.end_line, other.end_column)

@@ -42,6 +42,8 @@ class Origin:
     def where(self) -> str:
         if self.span is None:
             return self.description
+        if self.span.on_command_line:  # a --section flag: its line 1 is no line of the file
+            return f"{self.description} ({self.span.file})"
         return f"{self.description} (line {self.span.line})"
 
 

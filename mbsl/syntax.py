@@ -221,11 +221,15 @@ class Program:
     file: str
     statements: tuple[Statement, ...]
     text: str = ""  # the source, for descriptions of generated nodes
+    # the texts of statements appended from elsewhere (a --section flag), by the pseudo-file
+    # name their spans carry: a generated node's description quotes its own text
+    sources: tuple[tuple[str, str], ...] = ()
 
     def source_of(self, span: Span) -> str:
         """The source text of a span, comments left out, runs of white space folded."""
+        text = self.text if span.file == self.file else dict(self.sources).get(span.file, "")
         kept = []
-        for line in span_text(self.text, span).split("\n"):
+        for line in span_text(text, span).split("\n"):
             cut = [i for i in (line.find("#"), line.find("//")) if i >= 0]
             kept.append(line[: min(cut)] if cut else line)
         return " ".join(" ".join(kept).split())

@@ -7,6 +7,7 @@ parse tree into the frozen syntax tree; Lark's exceptions become
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 from functools import lru_cache
 from typing import Optional, Sequence
@@ -225,6 +226,9 @@ class _ToSyntax(Transformer_NonRecursive):
     section_orientation = section_item
 
     def section_stmt(self, c):
+        return list(c)
+
+    def section_items(self, c):  # a --section flag's text: the items, no statement
         return list(c)
 
     @v_args(meta=True)
@@ -623,3 +627,91 @@ def parse(text: str, file: str = "<input>") -> S.Program:
         raise MbslError("the file has no statements; a mechanism needs at least one 'eq'",
                         Span.point(file, 1, 1))
     return program
+
+
+# ------------------------------------------------------ sections from the command line
+
+#: The option whose text parse_section reads; the pseudo-file of its K-th use is
+#: "--section K", so that its errors read "--section 2:1:5: error: ..." over the flag's text.
+SECTION_FLAG = "--section"
+
+
+def section_file(index: int) -> str:
+    """The pseudo-file name of the index-th (1-based) --section text, for its spans."""
+    return f"{SECTION_FLAG} {index}"
+
+
+@lru_cache(maxsize=1)
+def _section_parser() -> Lark:
+    # both start rules: the lexer then knows every keyword, exactly as the file's parser
+    # does, and a keyword in the flag is the same error as in a file
+    return Lark(grammar_path().read_text(encoding="utf-8"), parser="lalr", lexer="basic",
+                propagate_positions=True, maybe_placeholders=True,
+                start=["start", "section_items"])
+
+
+def _section_syntax_error(file: str, text: str, err: UnexpectedInput) -> MbslError:
+    """A syntax error in a --section text: the slips particular to a flag, then the file's
+    own wording, "end of file" read as the end of the flag's text."""
+    if not isinstance(err, UnexpectedCharacters):
+        eof = isinstance(err, UnexpectedEOF) or err.token.type == "$END"
+        pos = len(text) if eof else err.token.start_pos
+        before = _tokens_before(text, pos)
+        tok = None if eof else err.token
+        if tok is not None and not before and str(tok) == "section":
+            return MbslError(f"{SECTION_FLAG} takes what follows the keyword: write "
+                             f"{SECTION_FLAG} 'P.z = 0.5' for 'section P.z = 0.5'",
+                             _span(file, tok))
+        if tok is not None and not before and str(tok) in STATEMENT_KEYWORDS:
+            return MbslError(f"'{tok}' is a keyword: {SECTION_FLAG} takes the equations of a "
+                             "section, EXPR = EXPR, not a statement", _span(file, tok))
+        if before and "EQUAL" in _accepted(err) and (eof or tok.type == "COMMA"):
+            return MbslError("'=' is missing: a section is an equation, EXPR = EXPR, as "
+                             "'P.z = 0.5'", _after(file, before[-1]))
+    found = _syntax_error(file, text, err)
+    message = found.message.replace("end of file", f"end of the {SECTION_FLAG} text")
+    return MbslError(message, found.span, found.diagnostic.notes)
+
+
+def parse_section(text: str, file: str) -> tuple[S.SectionItem, ...]:
+    """The items of one section statement, from its text without the keyword (the text of
+    a --section flag: 'P.z = 0.5', 'B.orientation = rot(x, 40*deg), B.z = 1'). Spans are in
+    ``file``, the flag's pseudo-file, so errors point into the flag's own text."""
+    if not text.strip():
+        raise MbslError(f"the {SECTION_FLAG} text is empty: write an equation, as 'P.z = 0.5'",
+                        Span.point(file, 1, 1))
+    try:
+        tree = _section_parser().parse(text, start="section_items")
+    except UnexpectedInput as err:
+        raise _section_syntax_error(file, text, err) from None
+    check_depth(file, tree)
+    try:
+        items = _ToSyntax(file, text).transform(tree)
+    except VisitError as err:
+        if isinstance(err.orig_exc, MbslError):
+            raise err.orig_exc from None
+        raise
+    return tuple(items)
+
+
+def parse_sections(texts: Sequence[str]) -> tuple[tuple[S.SectionItem, ...],
+                                                   tuple[tuple[str, str], ...]]:
+    """The items of the --section texts, each text its own pseudo-file ("--section K"),
+    and the (pseudo-file, text) pairs their spans refer to."""
+    items: list[S.SectionItem] = []
+    sources = []
+    for index, text in enumerate(texts, 1):
+        file = section_file(index)
+        items.extend(parse_section(text, file))
+        sources.append((file, text))
+    return tuple(items), tuple(sources)
+
+
+def append_sections(program: S.Program, texts: Sequence[str]) -> S.Program:
+    """The program with a section statement appended for each text (--section flags): the
+    same as writing 'section TEXT' at the end of the file."""
+    if not texts:
+        return program
+    items, sources = parse_sections(texts)
+    return dataclasses.replace(program, statements=program.statements + items,
+                               sources=program.sources + sources)

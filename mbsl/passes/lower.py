@@ -42,6 +42,9 @@ MAX_DEGREE = 64  # the largest total degree of an equation (after the angle rewr
 class Options:
     wrt: Optional[tuple[str, ...]] = None  # --wrt on the command line, overriding the file
     simplify: bool = False
+    # --section texts on the command line: each the text of a section statement after its
+    # keyword, appended to the file's statements (driver.compile_text, for every front end)
+    sections: tuple[str, ...] = ()
 
 
 @dataclass
@@ -408,6 +411,20 @@ class _Lowerer:
             out.extend(q.variables)
         return out
 
+    def add_section(self, st: S.SectionItem, equations: list[Equation]) -> None:
+        """Keep a section's equations, refusing one that repeats an earlier section: the same
+        cut twice cuts once, but counted twice it would lower the expected dimension below
+        the set's (and --section may repeat what the file already says)."""
+        for e in equations:
+            for earlier in self.sections:
+                if _same_cut(e.expr, earlier.expr, self.const_values):
+                    raise MbslError("this section repeats an earlier one (the same equation up "
+                                    "to a factor): the same cut twice would lower the "
+                                    "expected dimension once too often; give it once",
+                                    st.span, [Note("the earlier section is here",
+                                                   earlier.origin.span)])
+        self.sections.extend(equations)
+
     def section(self, st: S.SectionItem) -> list[Equation]:
         origin = Origin("section", "section " + self.program.source_of(st.span), st.span)
         if isinstance(st.rhs, S.Rotation):
@@ -425,6 +442,9 @@ class _Lowerer:
     def _orientation_section(self, st: S.SectionItem, origin: Origin) -> list[Equation]:
         """``section B.orientation = ROT`` (spatial): equations that admit that rotation only."""
         from ..mechanism.spatial import rotation_of
+        if self.mnames.geometry is None:
+            raise MbslError("an orientation section holds a body of a spatial mechanism; "
+                            "there are no bodies here", st.rhs.span)
         if self.mnames.geometry != "spatial":
             raise MbslError("an orientation section needs a spatial mechanism; in a planar "
                             "one a body's orientation is its angle: 'section B.angle = ...'",
@@ -783,7 +803,7 @@ class _Lowerer:
             elif isinstance(st, S.LimitStmt):
                 limits.append(self.limit(st))
             elif isinstance(st, S.SectionItem):
-                self.sections.extend(self.section(st))
+                self.add_section(st, self.section(st))
         if not equations and self.mechanism is None:
             raise MbslError("the file has no 'eq' statement: there is no system to compile",
                             Span.point(self.file, 1, 1))
@@ -1040,6 +1060,36 @@ def _short(v: sympy.Expr) -> str:
 
 def run(program: S.Program, options: Options = Options()) -> System:
     return _Lowerer(program, options).run()
+
+
+def _same_cut(a: sympy.Expr, b: sympy.Expr, const_values) -> bool:
+    """Whether two section equations a = 0, b = 0 are one equation (a = k b, k a non-zero
+    number): P.z = 0.5 and 2*P.z = 1 are the same cut."""
+    a, b = (sympy.expand(e.xreplace(const_values)) for e in (a, b))
+    if a == b or a == -b:
+        return True
+    ratio = sympy.cancel(a / b)
+    return ratio.is_number and not is_zero_value(ratio)
+
+
+def sections_of_system(system: System, items, sources=()) -> System:
+    """Sections of a system no MBSL file describes (a .cuik file's): both sides are
+    expressions over its variables and constants, checked and lowered as the sections of
+    a file of equations; they wait in ``system.sections`` for the sections pass to append
+    them after the rank conditions. sources: (pseudo-file, text) of the items' spans."""
+    low = _Lowerer(S.Program(system.file, tuple(items), "", tuple(sources)), Options())
+    somewhere = Span.point(system.file, 1, 1)
+    for c in system.constants:
+        low.decls[c.name] = _Decl("const", c.origin.span or somewhere)
+        low.defined_consts.add(c.name)
+        low.const_values[c.symbol] = c.value
+    for v in system.variables:
+        low.decls[v.name] = _Decl("var", v.origin.span or somewhere)
+        low.add_variable(v)
+    low.sections = list(system.sections)
+    for st in items:
+        low.add_section(st, low.section(st))
+    return system.replace(sections=tuple(low.sections))
 
 
 def _why_no_variable(kind: str) -> str:
