@@ -1,7 +1,7 @@
 """The ``mbslc`` command line.
 
-    mbslc FILE [--target T] [-o OUT] [--wrt a,b] [--simplify] ...
-    mbslc check FILE [--wrt a,b] [--simplify]
+    mbslc FILE [--target T] [-o OUT] [--wrt a,b] [--simplify] [--section 'EXPR = EXPR'] ...
+    mbslc check FILE [--wrt a,b] [--simplify] [--section 'EXPR = EXPR']
     mbslc trace FILE [--wrt a,b] [--plot X,Y] [-o picture.png] [--csv points.csv] ...
     mbslc trace FILE --compare FILE.sol [-o overlay.png]
     mbslc draw FILE [-o picture.png] [--at points.csv [--row K]]
@@ -44,6 +44,8 @@ examples:
   mbslc examples/three_r.mbs --target latex -o three_r.tex
   mbslc examples/planar_stewart.mbs --simplify --target python -o stewart.py
   mbslc check examples/three_r.mbs                 counts, partition, warnings
+  mbslc check examples/three_r_joints.mbs --section 'P.x = 3'   as if the file ended in
+                                                   'section P.x = 3' (every command)
   mbslc robot.cuik --wrt x,y -o robot_sing.cuik    add rank conditions to a CUIK system
   mbslc robot.cuik --target mbs -o robot.mbs       translate a CUIK system into MBSL
 
@@ -77,6 +79,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--simplify", action="store_true",
                    help="eliminate the variables a limit defines explicitly (l = m + h*s, and "
                         "the cosine of a limited angle); never a variable of interest")
+    p.add_argument("--section", action="append", default=[], metavar="'EXPR = EXPR'",
+                   help="cut the singularity set as 'section EXPR = EXPR' at the end of the "
+                        "file would (after the rank conditions, never differentiated); "
+                        "repeatable, several comma-separated equations allowed, as "
+                        "--section 'P.z = 0.5' or --section 'B.orientation = rot(x, 40*deg)'; "
+                        "for a .cuik file, over its variables and constants")
 
 
 def compile_parser() -> argparse.ArgumentParser:
@@ -666,7 +674,10 @@ def _compile(args, reporter: _Reporter):
             pass
         raise
     reporter.sources[args.file] = text
-    options = Options(wrt=args.wrt, simplify=args.simplify)
+    from .frontend.mbs import section_file
+    for index, section in enumerate(args.section, 1):  # errors point into the flag's text
+        reporter.sources[section_file(index)] = section
+    options = Options(wrt=args.wrt, simplify=args.simplify, sections=tuple(args.section))
     return compile_text(text, args.file, options, args.frontend)
 
 
