@@ -46,7 +46,12 @@ def check_report(system: System, numeric: str = "", numeric_warnings: int = 0) -
         lines.append(f"  z: {_names(rank.z)}")
         lines.append(f"  multipliers: {len(rank.multipliers)} of {rank.n_phi} rows of Phi"
                      + _rows_without(rank.rows_without_multiplier))
-        if rank.multipliers:
+        cut = sum(1 for e in system.equations if e.kind == "section")
+        if rank.multipliers and cut:  # the formula says what the number is: sections count
+            lines.append(f"  expected dimension: {system.expected_dimension} "
+                         f"(nu + ne' - ne - 1 - ns = {len(rank.wrt)} + {len(rank.multipliers)} - "
+                         f"{rank.n_phi} - 1 - {cut}, ns section equations)")
+        elif rank.multipliers:
             lines.append(f"  expected dimension: {system.expected_dimension} "
                          f"(nu + ne' - ne - 1 = {len(rank.wrt)} + {len(rank.multipliers)} - "
                          f"{rank.n_phi} - 1)")
