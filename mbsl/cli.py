@@ -194,7 +194,7 @@ def draw_parser() -> argparse.ArgumentParser:
     p.add_argument("--at", metavar="CSV",
                    help="draw the configuration of a row of this CSV (the columns of "
                         "'mbslc trace --csv': every variable by name; give draw the same "
-                        "--wrt and --simplify as trace)")
+                        "--wrt, --simplify and --section as trace)")
     p.add_argument("--row", type=int, default=None, metavar="K",
                    help="the row of --at to draw, 0 for the first after the header (default 0)")
     return p

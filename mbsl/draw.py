@@ -239,8 +239,8 @@ def read_csv_row(path: str, row: int, names, sources: Optional[dict] = None) -> 
     if missing:
         raise MbslError(
             f"the CSV has no column for {', '.join(missing)}: draw needs every variable of the "
-            "configuration (the CSV 'mbslc trace --csv' writes, with the same --wrt and "
-            "--simplify)", head_span)
+            "configuration (the CSV 'mbslc trace --csv' writes, with the same --wrt, "
+            "--simplify and --section)", head_span)
     data = [(k + 2, r) for k, r in enumerate(lines[1:]) if any(c.strip() for c in r)]
     if not data:
         raise MbslError(f"'{path}' has a header but no rows", head_span)
