@@ -404,3 +404,18 @@ def test_the_flag_is_documented():
         assert "--section 'EXPR = EXPR'" in parser().format_help()
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert "mbslc trace examples/elbow_arm.mbs --section 'P.x = 0.5' -o elbow.png" in readme
+
+
+def test_other_targets_name_the_flag(mbslc, monkeypatch):
+    """The LaTeX report says where a section came from (no line of the file), and the MBSL
+    translation of a .cuik system keeps a section a 'section' (an 'eq' would be
+    differentiated once the translation gets a 'singular wrt')."""
+    monkeypatch.chdir(EXAMPLES)
+    code, tex, err = mbslc("elbow_arm.mbs", "--section", "P.x = 0.5", "--target", "latex")
+    assert code == 0, err
+    assert r"\texttt{section P.x = 0.5}, given as \texttt{--section 1}:" in tex
+    assert r"\texttt{section P.z = 0.5}, line 16:" in tex
+    monkeypatch.chdir(IMPORT)
+    code, mbs, err = mbslc("three_r_phi.cuik", "--section", "x = 2*l3", "--target", "mbs")
+    assert code == 0, err
+    assert mbs.endswith("\n# section x = 2*l3\nsection x - 2*l3 = 0\n")

@@ -371,7 +371,10 @@ def _lines_text(lines: list[int]) -> str:
 
 
 def _line_of(origin) -> list[int]:
-    return [origin.span.line] if origin.span is not None else []
+    """The file's line an origin names; none for a command-line flag's text (--section)."""
+    if origin.span is None or origin.span.on_command_line:
+        return []
+    return [origin.span.line]
 
 
 class _Report:
@@ -647,6 +650,8 @@ class _Report:
             eq = self.equation(number, e.expr)
             eq["source"] = source_text(e.origin.description)
             eq["line"] = _lines_text(_line_of(e.origin))
+            if e.origin.span is not None and e.origin.span.on_command_line:
+                eq["line"] = r"given as \texttt{" + tex_text(e.origin.span.file) + "}"
             out.append(eq)
         return out
 

@@ -363,7 +363,7 @@ def render(system: System, options: TargetOptions) -> str:
             variable_groups.append((group, []))
         variable_groups[-1][1].append((names[v.name], printer.doprint(v.lo),
                                        printer.doprint(v.hi), comment))
-    equation_groups = []  # [(comment, [text])]
+    equation_groups = []  # [(comment, [(keyword, text)])]
     functions = []
     for e in system.equations:
         for f in sorted(e.expr.atoms(*_FUNCTIONS), key=sympy.default_sort_key):
@@ -379,7 +379,9 @@ def render(system: System, options: TargetOptions) -> str:
             group = _comment(e.origin.description)
         if not equation_groups or equation_groups[-1][0] != group:
             equation_groups.append((group, []))
-        equation_groups[-1][1].append(printer.polynomial(e.expr))
+        # a section (--section on a .cuik file) stays one: never differentiated
+        keyword = "section" if e.kind == "section" else "eq"
+        equation_groups[-1][1].append((keyword, printer.polynomial(e.expr)))
     blocks = sorted({v.block for v in system.variables if v.block != "SYSTEM"}
                     | {e.block for e in system.equations if e.block != "SYSTEM"})
     renamed = [(old, new) for old, new in names.items() if old != new]
