@@ -118,7 +118,7 @@ def test_check_is_the_file_with_the_statement_appended(mbslc, monkeypatch, tmp_p
     assert flagged == appended
 
 
-def test_check_counts_the_flags_sections(mbslc, monkeypatch):
+def test_check_counts_the_flags_sections(mbslc, monkeypatch, tmp_path):
     """One equation per scalar section, three for an orientation; the formula says so."""
     monkeypatch.chdir(EXAMPLES)
     code, out, err = mbslc("check", "elbow_arm.mbs", "--section", "P.x = 0.5")
@@ -126,8 +126,14 @@ def test_check_counts_the_flags_sections(mbslc, monkeypatch):
     assert "(21 kinematic, 3 circle, 24 rank, 1 norm, 2 section)" in out
     assert ("expected dimension: 0 (nu + ne' - ne - 1 - ns = 3 + 24 - 24 - 1 - 2, ns section "
             "equations)") in out
-    text = (EXAMPLES / "gough_stewart.mbs").read_text(encoding="utf-8")
-    assert "section platform.orientation" in text  # the file's orientation: 3 equations
+    a, _, _ = _pair(tmp_path, EXAMPLES / "gough_stewart.mbs", [], strip=True)
+    monkeypatch.chdir(a)
+    code, out, err = mbslc("check", "gough_stewart.mbs", "--section",
+                           "platform.orientation = rot(x, 40*deg)")
+    assert code == 0, err
+    assert "(12 kinematic, 12 rank, 1 norm, 3 section)" in out
+    assert ("expected dimension: 2 (nu + ne' - ne - 1 - ns = 6 + 12 - 12 - 1 - 3, ns section "
+            "equations)") in out
 
 
 # -------------------------------------------------------------------- trace
@@ -264,6 +270,18 @@ ERRORS = [
 for 'section P.z = 0.5'
     1 | section P.x = 3
       | ^~~~~~~
+"""),
+    # a statement of another kind, and nothing at all
+    ("three_r_joints.mbs", ["eq P.x = 3"], """\
+--section 1:1:1: error: 'eq' is a keyword: --section takes the equations of a section, \
+EXPR = EXPR, not a statement
+    1 | eq P.x = 3
+      | ^~
+"""),
+    ("three_r_joints.mbs", [" "], """\
+--section 1:1:1: error: the --section text is empty: write an equation, as 'P.z = 0.5'
+    1 |  
+      | ^
 """),
     # undeclared names, with the hints the file path gives
     ("three_r_joints.mbs", ["Pp.x = 3"], """\
