@@ -28,7 +28,7 @@ from .errors import Diagnostic, MbslError, render, warning
 # SymPy, Lark and Jinja2 are imported where they are needed (the compiler,
 # the target registry), not here: `mbslc --version` starts without them.
 
-SUBCOMMANDS = ("check", "trace", "sol", "solve", "draw")
+SUBCOMMANDS = ("check", "trace", "sol", "solve", "draw", "import")
 
 DESCRIPTION = """\
 Compile a mechanism description (.mbs) into the equations of its
@@ -40,6 +40,7 @@ dPhi_z^T xi = 0, xi^T xi = 1 with respect to the variables of interest.
 EPILOG = """\
 examples:
   mbslc examples/three_r.mbs                       CUIK input on stdout
+  mbslc check robot.urdf --tip tool0               a robot's singularities from its URDF
   mbslc examples/three_r.mbs -o three_r.cuik --param   .cuik and .param for CUIK
   mbslc examples/three_r.mbs --target latex -o three_r.tex
   mbslc examples/planar_stewart.mbs --simplify --target python -o stewart.py
@@ -66,10 +67,12 @@ def _wrt_list(text: str) -> tuple[str, ...]:
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE",
-                   help="the mechanism description (.mbs), or a CUIK system (.cuik) to add "
-                        "singularity conditions to")
-    p.add_argument("--from", dest="frontend", choices=("mbs", "cuik"), default=None,
-                   help="input format (default: by extension, .cuik is cuik, anything else mbs)")
+                   help="the mechanism description (.mbs), a CUIK system (.cuik) to add "
+                        "singularity conditions to, or a robot's URDF file (.urdf)")
+    p.add_argument("--from", dest="frontend", choices=("mbs", "cuik", "urdf"), default=None,
+                   help="input format (default: by extension, .cuik is cuik, .urdf urdf, "
+                        "anything else mbs)")
+    _chain_options(p)
     p.add_argument("--wrt", type=_wrt_list, metavar="NAMES",
                    help="variables of interest, comma-separated (angles stand for their cosine "
                         "and sine), or outputs, inputs, none; overrides the file's "
@@ -77,6 +80,77 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--simplify", action="store_true",
                    help="eliminate the variables a limit defines explicitly (l = m + h*s, and "
                         "the cosine of a limited angle); never a variable of interest")
+
+
+def _chain_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--base", metavar="LINK",
+                   help="URDF input: the link that becomes the ground (default: the root link)")
+    p.add_argument("--tip", metavar="LINK",
+                   help="URDF input: the end of the chain (default: the last moving link of "
+                        "the longest chain; a fixed frame such as tool0 is allowed)")
+
+
+def _check_chain_options(args, parser: argparse.ArgumentParser) -> None:
+    """--base and --tip only for URDF input: else a usage error."""
+    if getattr(args, "base", None) is None and getattr(args, "tip", None) is None:
+        return
+    from .driver import frontend_for
+    try:
+        kind = frontend_for(args.file, getattr(args, "frontend", None))
+    except MbslError:
+        return
+    if kind != "urdf":
+        given = "--base" if args.base is not None else "--tip"
+        parser.error(f"{given} chooses the chain of a URDF robot (.urdf, or --from urdf); "
+                     f"'{args.file}' is {'a CUIK system' if kind == 'cuik' else 'an MBSL file'}")
+
+
+def import_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="mbslc import",
+        description="Translate a robot's URDF file into an MBSL mechanism (the chain from "
+                    "--base to --tip), one statement per line, each with a comment naming "
+                    "its URDF element and line; the text compiles to the same system as the "
+                    "URDF file itself.")
+    p.add_argument("file", metavar="FILE.urdf", help="the robot's URDF file")
+    p.add_argument("-o", "--output", metavar="FILE.mbs", default="-",
+                   help="output file; '-' or absent: standard output. Written only when the "
+                        "import succeeds")
+    _chain_options(p)
+    return p
+
+
+def _run_import(args, reporter: "_Reporter") -> int:
+    from .driver import frontend_for, read_source
+    from .frontend import urdf
+    from .frontend.mbs import parse
+    if frontend_for(args.file) in ("mbs", "cuik") and not args.file.lower().endswith(".xml"):
+        raise MbslError("mbslc import reads a robot's URDF file (.urdf)"
+                        + ("; a CUIK system translates with --target mbs"
+                           if frontend_for(args.file) == "cuik" else ""), file=args.file)
+    if args.output != "-":
+        if os.path.exists(args.output) and os.path.samefile(args.output, args.file):
+            raise MbslError(f"-o {args.output} is the input file: choose another name",
+                            file=args.file)
+        _check_writable(args.output)
+    text = read_source(args.file, "urdf")
+    reporter.sources[args.file] = text
+    imported = urdf.import_text(text, args.file, args.base, args.tip)
+    parse(imported.text, args.output if args.output != "-" else "<imported>")  # must parse
+    for n in imported.notes:
+        reporter.show(n)
+    if args.output == "-":
+        sys.stdout.write(imported.text)
+        sys.stdout.flush()
+        return 0
+    if not args.output.endswith(".mbs"):
+        reporter.show(warning(f"mbslc import writes MBSL text, but the output is named "
+                              f"'{args.output}'"))
+    try:
+        write_atomic(args.output, imported.text)
+    except OSError as exc:
+        raise MbslError(f"cannot write the output: {exc.strerror} ({exc.filename or ''})") from None
+    return 0
 
 
 def compile_parser() -> argparse.ArgumentParser:
@@ -103,6 +177,7 @@ def compile_parser() -> argparse.ArgumentParser:
                  "  mbslc trace FILE -o F.png   trace the solution set numerically and draw it\n"
                  "  mbslc draw FILE -o F.png    draw the mechanism at a configuration\n"
                  "  mbslc solve FILE -o F.png   run the CUIK solver on FILE and draw its boxes\n"
+                 "  mbslc import F.urdf -o F.mbs   translate a robot's URDF file into MBSL\n"
                  "  mbslc sol F.sol -o F.png    read CUIK's solution file and draw its boxes\n"
                  "  mbslc fmt FILE... [--check | -i]   write MBSL files in the canonical layout\n"
                  "  mbslc lsp             the language server, for editors (mbsl[editor])\n")
@@ -647,9 +722,17 @@ class _Reporter:
     def __init__(self, stream=None):
         self.stream = stream or sys.stderr
         self.sources: dict[str, str] = {}
+        self.relocate = None  # a URDF input: diagnostics of its MBSL text -> the URDF file
 
     def show(self, diag: Diagnostic) -> None:
+        if self.relocate is not None:
+            diag = self.relocate(diag)
         self.stream.write(render(diag, self.sources))
+
+    def imported(self, imported, name: str) -> None:
+        from .frontend.urdf import relocate
+        self.sources[name] = imported.text
+        self.relocate = lambda d: relocate(d, imported, name)
 
 
 def _compile(args, reporter: _Reporter):
@@ -667,7 +750,8 @@ def _compile(args, reporter: _Reporter):
         raise
     reporter.sources[args.file] = text
     options = Options(wrt=args.wrt, simplify=args.simplify)
-    return compile_text(text, args.file, options, args.frontend)
+    return compile_text(text, args.file, options, args.frontend, args.base, args.tip,
+                        on_import=reporter.imported)
 
 
 def write_atomic(path: str, text: str) -> None:
@@ -814,7 +898,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if argv and argv[0] in SUBCOMMANDS:
         command = argv[0]
         parser = {"check": check_parser, "trace": trace_parser, "sol": sol_parser,
-                  "solve": solve_parser, "draw": draw_parser}[command]()
+                  "solve": solve_parser, "draw": draw_parser,
+                  "import": import_parser}[command]()
         args = parser.parse_args(argv[1:])
     else:
         options = argv[:argv.index("--")] if "--" in argv else argv
@@ -826,7 +911,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not os.path.isfile(args.file):
         why = "no such file" if not os.path.exists(args.file) else "not a file"
         parser.error(f"cannot read '{args.file}': {why}")
+    _check_chain_options(args, parser)
     try:
+        if command == "import":
+            return _run_import(args, reporter)
         if command == "check":
             return _run_check(args, reporter)
         if command == "trace":

@@ -11,17 +11,23 @@ from .ir import System
 from .passes import PIPELINE, Options, run_pipeline
 
 #: The input formats: ``--from`` names, and the file extensions that choose them.
-FRONTENDS = ("mbs", "cuik")
+FRONTENDS = ("mbs", "cuik", "urdf")
 
 
 def frontend_for(path: str, frontend: Optional[str] = None) -> str:
-    """The input format: the one asked for, else by extension (.cuik), else MBSL."""
+    """The input format: the one asked for, else by extension (.cuik; .urdf, and .xacro to
+    say it needs expanding), else MBSL."""
     if frontend is not None:
         if frontend not in FRONTENDS:
             raise MbslError(f"unknown input format '{frontend}'; the formats are "
                             + ", ".join(FRONTENDS))
         return frontend
-    return "cuik" if path.lower().endswith(".cuik") else "mbs"
+    lower = path.lower()
+    if lower.endswith(".cuik"):
+        return "cuik"
+    if lower.endswith((".urdf", ".xacro")):
+        return "urdf"
+    return "mbs"
 
 
 def read_bytes(path: str) -> bytes:
@@ -37,6 +43,10 @@ def read_bytes(path: str) -> bytes:
 
 
 def read_source(path: str, frontend: Optional[str] = None) -> str:
+    if frontend_for(path, frontend) == "urdf":
+        from .frontend import urdf
+        urdf.check_not_xacro(path)
+        urdf.check_size(path)  # before reading: a huge file is refused in bounded time
     data = read_bytes(path)
     if frontend_for(path, frontend) == "cuik":
         from .frontend import cuik
@@ -45,9 +55,18 @@ def read_source(path: str, frontend: Optional[str] = None) -> str:
 
 
 def compile_text(text: str, file: str = "<input>", options: Options = Options(),
-                 frontend: Optional[str] = None) -> System:
-    """Compile source text; the format is ``frontend`` or chosen by the file's extension."""
-    if frontend_for(file, frontend) == "cuik":
+                 frontend: Optional[str] = None, base: Optional[str] = None,
+                 tip: Optional[str] = None, on_import=None) -> System:
+    """Compile source text; the format is ``frontend`` or chosen by the file's extension.
+    ``base`` and ``tip`` choose the chain of a URDF robot (links; default the root and the
+    end of the longest chain)."""
+    kind = frontend_for(file, frontend)
+    if (base is not None or tip is not None) and kind != "urdf":
+        raise MbslError("--base and --tip choose the chain of a URDF robot; this is "
+                        + ("a CUIK system" if kind == "cuik" else "an MBSL file"), file=file)
+    if kind == "urdf":
+        return compile_urdf(text, file, options, base, tip, on_import)
+    if kind == "cuik":
         from .frontend import cuik
         system = cuik.load(text, file, options.wrt)
         for _name, fn, enabled in PIPELINE:
@@ -57,8 +76,34 @@ def compile_text(text: str, file: str = "<input>", options: Options = Options(),
     return run_pipeline(parse(text, file), options)
 
 
+def imported_name(file: str) -> str:
+    """The name the MBSL text of a URDF file goes by in spans (never shown: relocate)."""
+    return f"<{file} as MBSL>"
+
+
+def compile_urdf(text: str, file: str, options: Options = Options(),
+                 base: Optional[str] = None, tip: Optional[str] = None,
+                 on_import=None) -> System:
+    """A URDF robot through its MBSL text: every diagnostic located in the URDF file, the
+    import's notes first. on_import(imported, name) is called with the MBSL text (the CLI
+    relocates later diagnostics with it)."""
+    from .frontend import urdf
+    imported = urdf.import_text(text, file, base, tip)
+    mbs_file = imported_name(file)
+    if on_import is not None:
+        on_import(imported, mbs_file)
+    try:
+        system = run_pipeline(parse(imported.text, mbs_file), options)
+    except MbslError as err:
+        d = urdf.relocate(err.diagnostic, imported, mbs_file)
+        raise MbslError(d.message, d.span, d.notes, d.file) from None
+    warnings = tuple(urdf.relocate(w, imported, mbs_file) for w in system.warnings)
+    return system.replace(warnings=imported.notes + warnings, file=file)
+
+
 def compile_file(path: str, options: Options = Options(), text: Optional[str] = None,
-                 frontend: Optional[str] = None) -> System:
+                 frontend: Optional[str] = None, base: Optional[str] = None,
+                 tip: Optional[str] = None) -> System:
     if text is None:
         text = read_source(path, frontend)
-    return compile_text(text, path, options, frontend)
+    return compile_text(text, path, options, frontend, base, tip)

@@ -55,7 +55,8 @@ def check_report(system: System, numeric: str = "", numeric_warnings: int = 0) -
                          "(nq - ne: no rank conditions)")
     if numeric:
         lines.extend(numeric.rstrip("\n").split("\n"))
-    lines.append(f"  warnings: {len(system.warnings) + numeric_warnings}")
+    warned = sum(1 for w in system.warnings if w.severity != "note")
+    lines.append(f"  warnings: {warned + numeric_warnings}")
     return "\n".join(lines) + "\n"
 
 
