@@ -641,7 +641,7 @@ class _Writer:
             if off:
                 rhs += f" + {num(off)}" if off > 0 else f" - {num(-off)}"
             self.emit(f"eq {joint_name[j.name]} = {rhs}", j.mimic[3],
-                      f"{j.name} = {num(m)}*{ref.name} + {num(off)}")
+                      f"joint '{j.name}' mimics '{ref.name}'")
         tip_el = self.links[self.tip].element
         if tip_is_frame:
             r_t = rot
