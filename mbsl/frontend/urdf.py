@@ -80,8 +80,8 @@ def check_size(path: str) -> None:
     except OSError:
         return  # reading it reports the problem
     if size > MAX_BYTES:
-        raise MbslError(f"the file is {size / 1e6:.1f} MB ({size} bytes); URDF files over "
-                        f"{MAX_BYTES // (1024 * 1024)} MB are refused (a robot's kinematics "
+        raise MbslError(f"the file is {size / 2 ** 20:.1f} MiB ({size} bytes); URDF files over "
+                        f"{MAX_BYTES // 2 ** 20} MiB are refused (a robot's kinematics "
                         "takes a few kB)", file=path)
 
 
@@ -96,7 +96,8 @@ def parse_xml(text: str, file: str) -> Element:
     """The element tree of an XML text; every problem a located MbslError."""
     if len(text) > MAX_BYTES:
         raise MbslError(f"the text is {len(text)} characters; URDF files over "
-                        f"{MAX_BYTES // (1024 * 1024)} MB are refused", file=file)
+                        f"{MAX_BYTES // 2 ** 20} MiB are refused", file=file)
+    data = text.encode("utf-8")
     parser = expat.ParserCreate("utf-8")
     parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
     stack: list[Element] = []
@@ -117,9 +118,16 @@ def parse_xml(text: str, file: str) -> Element:
         stack.pop()
 
     def entity(*args):
+        # at the declaration's '<!ENTITY' (expat's position is somewhere inside it)
+        idx = data.rfind(b"<!ENTITY", 0, parser.CurrentByteIndex + 1)
+        where = here()
+        if idx >= 0:
+            line = data.count(b"\n", 0, idx) + 1
+            col = idx - (data.rfind(b"\n", 0, idx) + 1) + 1
+            where = Span(file, line, col, line, col + len("<!ENTITY"))
         raise MbslError("a DOCTYPE that declares entities is refused (entity expansion is how "
                         "'billion laughs' and external-entity attacks work; URDF needs none): "
-                        "remove the declaration", here())
+                        "remove the declaration", where)
 
     def external(*args):
         raise MbslError("external entities are not read", here())
@@ -130,7 +138,7 @@ def parse_xml(text: str, file: str) -> Element:
     parser.UnparsedEntityDeclHandler = entity
     parser.ExternalEntityRefHandler = external
     try:
-        parser.Parse(text, True)
+        parser.Parse(data, True)
     except expat.ExpatError as exc:
         message = expat.errors.messages.get(exc.code, str(exc))
         raise MbslError(f"malformed XML: {message}",
