@@ -36,7 +36,7 @@ ROBOTS = {
             "wrist_3_joint = 0.2"),
     "panda": ("panda.urdf", "panda_link7",
               "panda_joint1 = 0.2, panda_joint3 = -0.4, panda_joint5 = 0.1, panda_joint7 = 0.5"),
-    "so100": ("so100.urdf", "gripper", "shoulder_pan = 0.2, wrist_roll = 0.3"),
+    "so100": ("so100.urdf", "gripper", "shoulder_pan = 0.2, elbow_flex = -1, wrist_roll = 0.3"),
     "kinova": ("kinova.urdf", None,
                "j2s6s200_joint_1 = 0.3, j2s6s200_joint_2 = 2.5, j2s6s200_joint_4 = 0.5, "
                "j2s6s200_joint_6 = 0.2"),

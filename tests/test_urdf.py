@@ -215,8 +215,8 @@ def _tip_frame(system, imported, tip_link: str, vec: np.ndarray):
     value = dict(zip(names, vec))
     subs = {sympy.Symbol(k): float(v) for k, v in system.constant_values().items()}
     subs.update({sympy.Symbol(k): v for k, v in value.items()})
-    output = next(line for line in imported.text.splitlines() if line.startswith("output "))
-    body = output.split()[1].split(".")[0].rstrip(",")
+    # the tip's body: the chain's last moving link, the last body declared
+    body = [ln.split()[1] for ln in imported.text.splitlines() if ln.startswith("body ")][-1]
     quantities = system.mechanism.quantities
     point = tip_link if f"{tip_link}.x" in quantities and tip_link != body else body
     p = np.array([float(quantities[f"{point}.{x}"].expr.xreplace(subs)) for x in "xyz"])
@@ -394,7 +394,8 @@ def test_fixed_tip_is_a_point():
     text = compiled("panda_tcp")[1].text
     point = next(ln for ln in text.splitlines() if ln.startswith("point panda_hand_tcp = "))
     assert point.startswith("point panda_hand_tcp = panda_link7(0, 0, -0.2104)")
-    assert "output panda_link7  #" in text
+    # the pose of the tip: the tip frame's position, its body's orientation
+    assert "output panda_hand_tcp, panda_link7.orientation  #" in text
 
 
 def test_names_made_valid():

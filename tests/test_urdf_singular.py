@@ -56,9 +56,18 @@ class Oracle:
         self.pin = pin
         self.model = pin.buildModelFromUrdf(str(path))
         self.data = self.model.createData()
-        self.frame = self.model.getFrameId(tip)
+        self.frame = self.model.getFrameId(tip, pin.FrameType.BODY)  # the link (a joint may
+        # share its name, as the SO-100's gripper)
+
+    def placement(self, joints: dict):
+        """The link's URDF frame (R, p) at these joint values."""
+        self.jacobian(joints)
+        m = self.data.oMf[self.frame]
+        return np.asarray(m.rotation), np.asarray(m.translation)
 
     def jacobian(self, joints: dict) -> np.ndarray:
+        """The 6xN frame Jacobian [v; w] (world-aligned, at the link's origin): one column
+        per joint of the dict."""
         pin, model = self.pin, self.model
         q = pin.neutral(model)
         for name, value in joints.items():
@@ -67,9 +76,12 @@ class Oracle:
                 q[j.idx_q:j.idx_q + 2] = (np.cos(value), np.sin(value))
             else:
                 q[j.idx_q] = value
+        pin.framesForwardKinematics(model, self.data, q)
         jac = pin.computeFrameJacobian(model, self.data, q, self.frame,
                                        pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        return np.asarray(jac)
+        # the columns of the given joints, in their order (a gripper's jaw has its own)
+        cols = [model.joints[model.getJointId(name)].idx_v for name in joints]
+        return np.asarray(jac)[:, cols]
 
 
 def traced(path: Path, section: str, tip=None):
@@ -77,6 +89,11 @@ def traced(path: Path, section: str, tip=None):
     system = compile_text(imported.text + f"section {section}\n", path.stem + ".mbs")
     num = NumericSystem.from_system(system)
     return system, num, trace(num, 200, 0.05, 0)
+
+
+def gap(a: float, b: float) -> float:
+    """|a - b| for angles, modulo 2 pi (atan2 gives (-pi, pi]; a limit may exceed pi)."""
+    return abs((a - b + np.pi) % (2 * np.pi) - np.pi)
 
 
 def joint_values(num, x, joints) -> dict:
@@ -151,7 +168,7 @@ def test_ur5_generic_configurations_are_regular_for_both():
     regular = 0
     for q in rng.uniform(-np.pi, np.pi, (20, 6)):
         s = relative_smin(oracle.jacobian(dict(zip(UR5_JOINTS, q))))
-        regular += s > 1e-2
+        regular += s > 1e-3  # (metres and radians mixed: sigma_min/sigma_max is small)
     assert regular >= 15
     assert system.rank.expected_dimension == 5
 
@@ -184,7 +201,7 @@ def test_panda_traced_set_is_singular_or_at_a_limit(panda):
     for piece, cause in zip(result.pieces, causes):
         for x in piece[:: max(1, len(piece) // 20)]:
             q = joint_values(num, x, PANDA_JOINTS)
-            at_limit = any(min(abs(q[j] - lo), abs(q[j] - hi)) < 1e-6
+            at_limit = any(min(gap(q[j], lo), gap(q[j], hi)) < 1e-6
                            for j, (lo, hi) in limits.items())
             singular = relative_smin(oracle.jacobian(q)) < 1e-6
             assert singular or at_limit, q
@@ -193,9 +210,82 @@ def test_panda_traced_set_is_singular_or_at_a_limit(panda):
             for joint, end in cause:
                 lo, hi = limits[joint]
                 q = joint_values(num, piece[len(piece) // 2], PANDA_JOINTS)
-                assert abs(q[joint] - (hi if end == "upper" else lo)) < 1e-6
+                assert gap(q[joint], hi if end == "upper" else lo) < 1e-6
         elif cause == []:
             singular_pieces += 1
             q = joint_values(num, piece[len(piece) // 2], PANDA_JOINTS)
             assert relative_smin(oracle.jacobian(q)) < 1e-6
     assert limit_pieces >= 1
+
+
+# ------------------------------------------------------- fewer than 6 freedoms
+SO100 = URDF / "so100.urdf"
+SO100_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
+
+
+def test_so100_outputs_are_the_tip_position_and_an_axis_it_turns():
+    """A 5-DOF arm: its pose has 6 freedoms, so the importer takes the tip's position and
+    one frame axis (R^3 x S^2, 5 freedoms); traced points of a section are where the 6x5
+    Jacobian of (position, axis) loses rank, from Pinocchio's v and w: [v; w x a], or a
+    joint at its limit."""
+    imported = import_text(SO100.read_text(), SO100.name, tip="gripper")
+    assert "output gripper.x, gripper.y, gripper.z, gripper.x_axis  #" in imported.text
+    fixed = {"shoulder_pan": 0.2, "elbow_flex": -1.0, "wrist_roll": 0.3}
+    system = compile_text(imported.text + "section " + ", ".join(
+        f"{k} = {v}" for k, v in fixed.items()) + "\n", "so100.mbs")
+    assert system.expected_dimension == 1
+    num = NumericSystem.from_system(system)
+    result = trace(num, 200, 0.05, 0)
+    assert len(result.points) > 50
+    oracle = Oracle(SO100, "gripper")
+    limits = {lim.origin.description.split()[1]: (float(lim.lo), float(lim.hi))
+              for lim in system.limits}
+    singular_points = 0
+    for x in result.points[:: max(1, len(result.points) // 200)]:
+        q = joint_values(num, x, SO100_JOINTS)
+        jac = oracle.jacobian(q)
+        a = np.array([x[num.index(f"gripper_u{c}")] for c in "xyz"])
+        m = np.vstack([jac[:3], np.cross(jac[3:].T, a).T])
+        at_limit = any(min(gap(q[j], lo), gap(q[j], hi)) < 1e-6
+                       for j, (lo, hi) in limits.items())
+        singular = relative_smin(m) < 1e-6
+        assert singular or at_limit, q
+        singular_points += singular
+    assert singular_points > 10
+    rng = np.random.default_rng(0)
+    regular = 0
+    for q in rng.uniform(-1.5, 1.5, (20, 5)):
+        jac = oracle.jacobian(dict(zip(SO100_JOINTS, q)))
+        r, _ = oracle.placement(dict(zip(SO100_JOINTS, q)))
+        line = next(ln for ln in imported.text.splitlines() if ln.startswith("body gripper"))
+        c = np.array(eval(line.split("C = ")[1])) if "C = " in line else np.eye(3)
+        a = (r @ c)[:, 0]  # the MBSL x axis of the gripper's body, in the world
+        m = np.vstack([jac[:3], np.cross(jac[3:].T, a).T])
+        regular += relative_smin(m) > 1e-3
+    assert regular >= 15  # the outputs are generically a local chart: not all singular
+
+
+DOUBLE = URDF / "double_pendulum.urdf"
+
+
+def test_double_pendulum_outputs_its_tip_in_the_plane_of_motion():
+    """A planar 2R in space: two coordinates of a point the chain moves (the last link's
+    centre of mass: its origin sits on the second joint), singular where the 2x2 Jacobian
+    of that point, from Pinocchio, is."""
+    imported = import_text(DOUBLE.read_text(), DOUBLE.name)
+    assert "output link2_com.y, link2_com.z  #" in imported.text
+    system = compile_text(imported.text, "double_pendulum.mbs")
+    assert system.expected_dimension == 1
+    num = NumericSystem.from_system(system)
+    result = trace(num, 200, 0.05, 0)
+    assert len(result.points) > 50
+    oracle = Oracle(DOUBLE, "link2")
+    com = np.array([-0.0050107, 1.9371e-10, 0.10088])
+    for x in result.points[:: max(1, len(result.points) // 100)]:
+        q = joint_values(num, x, ("joint1", "joint2"))
+        jac = oracle.jacobian(q)
+        r, p = oracle.placement(q)
+        v = jac[:3] + np.cross(jac[3:].T, r @ com).T  # the centre of mass's velocity
+        assert abs(np.linalg.det(v[1:3])) < 1e-9 * max(1.0, np.abs(v).max() ** 2), q
+        assert np.allclose([x[num.index("link2_com_y")], x[num.index("link2_com_z")]],
+                           (p + r @ com)[1:3], atol=1e-9)

@@ -187,6 +187,10 @@ def rpy_matrix(roll: float, pitch: float, yaw: float):
     return [[_snap(x) for x in row] for row in _matmul(_matmul(rz, ry), rx)]
 
 
+def _cross(p, q):
+    return [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]]
+
+
 def _axis_rotation(a, q: float):
     """Rot(a, q) for a unit axis a (Rodrigues)."""
     c, s = math.cos(q), math.sin(q)
@@ -598,6 +602,7 @@ class _Writer:
         base_el = self.links[self.base].element
         self.emit("", base_el, f"the base: its frame is ground's")
         mimics = []
+        c_tip = None  # C of the tip's body
         unlimited = []
         degenerate = []
         for j in self.chain:
@@ -641,6 +646,7 @@ class _Writer:
                     f"joint '{j.name}' mimics '{mimic[0]}', which is not on the chain: "
                     f"'{j.name}' is treated as an independent joint", self.r.span(mimic[3])))
             self.limit(j, name, unlimited, degenerate)
+            c_tip = c
             body, rot, pos = child, IDENTITY, [0.0, 0.0, 0.0]
             rot = _transpose(c)  # the link's frame in its body's: Cᵀ
         for j, ref in mimics:
@@ -658,53 +664,149 @@ class _Writer:
             self.emit(f"point {tip_point} = {body}{vec(pos)}", tip_el,
                       "the tip, a fixed frame of body " + body
                       + ("" if identity else f"; its frame = body frame * {mat(r_t)}"))
-        fixed = self.fixed_coordinates()
-        if fixed:
-            kept = [f"{body}.{x}" for x in "xyz" if x not in fixed]
-            self.emit("output " + ", ".join(kept + [f"{body}.orientation"]), tip_el,
-                      "the tip's body: its pose; " + ", ".join(
-                          f"{body}.{x} stays {num(v)}" for x, v in fixed.items())
-                      + ", not an output")
-        else:
-            self.emit(f"output {body}", tip_el, "the tip's body: its pose")
-        self.emit("singular wrt outputs")
+        if self.roles(body, tip_point, tip_el, c_tip, rot, pos, names):
+            self.emit("singular wrt outputs")
         self.finish_notes(names, on_chain, chain_links, unlimited, degenerate)
         return Imported("\n".join(self.lines) + "\n", robot, tuple(self.notes), self.spans,
                         self.r.span(self.root))
 
-    def fixed_coordinates(self) -> dict:
-        """The world coordinates of the tip body's origin that no joint value moves (a
-        planar arm's normal coordinate): {axis: value}. MBSL refuses a constant in a role.
-        Tested at the zero configuration and at 12 pseudo-random ones (a fixed seed)."""
+    def roles(self, body: str, tip_point: Optional[str], tip_el: Element, c_tip,
+              rot, pos, names: "_Names") -> bool:
+        """The outputs, singular with respect to them: the tip's pose where the chain can
+        move it in all 6 freedoms; else quantities of as many freedoms as the chain has
+        (the rank r of its geometric Jacobian at generic configurations), so that the map
+        from C to them is generically onto and its singular set a proper subset of C: a
+        5-DOF arm's tip position and a frame axis that the chain turns; with fewer, the
+        tip's world coordinates that the chain moves (a planar arm's, in its plane). The
+        tip's position is the tip frame's (a point) where the tip is a fixed frame, else
+        the tip body's origin, or its centre of mass where the origin moves less (the
+        last link's origin sits on its joint; URDF gives no end point)."""
+        import numpy as np
+        samples = self.jacobians(c_tip)
+        if not samples:
+            return False
+        n = len(samples[0][0][0]) if samples else 0
+
+        def rank(rows, which=None) -> int:
+            out = 0
+            for jac_p, jac_axes, jac_w in which or samples:
+                m = np.array([row(jac_p, jac_axes, jac_w) for row in rows])
+                if m.size == 0:
+                    continue
+                sv = np.linalg.svd(m, compute_uv=False)
+                out = max(out, int(np.sum(sv > 1e-9 * max(1.0, sv[0]))))
+            return out
+
+        pos_rows = [lambda p, a, w, k=k: p[k] for k in range(3)]
+        rot_rows = [lambda p, a, w, k=k: w[k] for k in range(3)]
+        where = tip_point or f"{body}.x, {body}.y, {body}.z"
+        r = rank(pos_rows + rot_rows)
+        if r == 6:
+            if tip_point is None:
+                self.emit(f"output {body}", tip_el, "the tip's body: its pose")
+            else:
+                self.emit(f"output {tip_point}, {body}.orientation", tip_el,
+                          "the tip's pose: its position and its body's orientation")
+            if n > 6:
+                self.notes.append(_note(
+                    f"{n} moving joints for the tip's 6 freedoms: a redundant arm, singular "
+                    f"where its 6x{n} geometric Jacobian loses rank (a set of dimension 5)",
+                    self.r.span(tip_el)))
+            return True
+        if r == 5 and rank(pos_rows) == 3:
+            for k, axis in enumerate("xyz"):
+                axis_rows = [lambda p, a, w, k=k, i=i: a[k][i] for i in range(3)]
+                if rank(pos_rows + axis_rows) == 5:
+                    self.emit(f"output {where}, {body}.{axis}_axis", tip_el,
+                              f"5 freedoms: the tip's position and its body's {axis} axis")
+                    self.notes.append(_note(
+                        "the chain moves its tip in 5 freedoms, not the 6 of a pose: the "
+                        f"outputs are the tip's position and the direction of {body}'s "
+                        f"{axis} axis; choose others with --wrt", self.r.span(tip_el)))
+                    return True
+        # fewer freedoms: as many of a tip point's world coordinates as the chain moves
+        point, which = tip_point or body, samples
+        inertial = self.links[self.tip].element.find("inertial")
+        origin = inertial.find("origin") if inertial is not None else None
+        if tip_point is None and rank(pos_rows) < min(r, 3) and origin is not None:
+            com = self.r.floats(origin, "xyz", 3, [0.0, 0.0, 0.0])
+            com_samples = self.jacobians(c_tip, com)
+            if rank(pos_rows, com_samples) > rank(pos_rows):
+                point = next(c for c in [f"{body}_com"] + [f"{body}_com_{k}" for k in
+                                                           range(2, 1000)]
+                             if not ({c} | _generated(c, "point")) & names.used)
+                names.used |= {point} | _generated(point, "point")
+                which = com_samples
+                self.emit(f"point {point} = {body}{vec(_add(pos, _apply(rot, com)))}",
+                          origin, "the tip link's centre of mass: the chain moves it more "
+                                  "than the link's origin")
+        chosen = []
+        for k in range(3):
+            if rank([pos_rows[i] for i in chosen + [k]], which) == len(chosen) + 1:
+                chosen.append(k)
+        if not chosen:  # the chain only turns its tip about an axis through it
+            self.notes.append(_note(
+                "the chain moves no coordinate of its tip (it only turns it about an axis "
+                "through it): no outputs; name the quantities of interest with --wrt",
+                self.r.span(tip_el)))
+            return False
+        names = [f"{point}.{'xyz'[k]}" for k in chosen]
+        self.emit("output " + ", ".join(names), tip_el,
+                  f"{len(chosen)} coordinate{'s' if len(chosen) != 1 else ''} that the chain "
+                  "moves")
+        self.notes.append(_note(
+            f"the chain moves its tip in {r} freedom{'s' if r != 1 else ''}, not the 6 of a "
+            f"pose: the outputs are {', '.join(names)}; choose others with --wrt",
+            self.r.span(tip_el)))
+        return True
+
+    def jacobians(self, c_tip, offset=None, count: int = 5):
+        """At pseudo-random joint values (a fixed seed): the derivatives of the tip's
+        position, of its body's three MBSL frame axes and its angular velocity (one column
+        per moving joint), from the URDF's own kinematics."""
         import random
         rng = random.Random(0)
-        moving = [j for j in self.chain if j.kind in MOVING]
-        last = max(i for i, j in enumerate(self.chain) if j.kind in MOVING)
-        chain = self.chain[:last + 1]
-
-        def origin(values: dict):
+        if not any(j.kind in MOVING for j in self.chain):
+            return []
+        c = c_tip if c_tip is not None else IDENTITY
+        out = []
+        for _ in range(count):
             rot, pos = IDENTITY, [0.0, 0.0, 0.0]
-            for j in chain:
+            columns = []  # (kind, world axis, world origin) of each moving joint
+            body_rot = IDENTITY
+            for j in self.chain:  # fixed joints after the last moving one lead to the tip
                 pos = _add(pos, _apply(rot, j.xyz))
                 rot = _matmul(rot, rpy_matrix(*j.rpy))
-                q = values.get(j.name, 0.0)
+                if j.kind not in MOVING:
+                    continue
+                axis = _apply(rot, j.axis)
+                columns.append((j.kind, axis, list(pos)))
                 if j.kind == "prismatic":
-                    pos = _add(pos, _apply(rot, [q * a for a in j.axis]))
-                elif j.kind in ("revolute", "continuous"):
-                    rot = _matmul(rot, _axis_rotation(j.axis, q))
-            return pos
-
-        def sample(j: Joint) -> float:
-            if j.kind == "prismatic":
-                return rng.uniform(j.lower, j.upper)
-            return rng.uniform(-math.pi, math.pi)
-
-        zero = origin({})
-        points = [origin({j.name: sample(j) for j in moving}) for _ in range(12)]
-        reach = 1 + sum(math.sqrt(sum(x * x for x in j.xyz)) for j in chain) + sum(
-            max(abs(j.lower or 0), abs(j.upper or 0)) for j in moving if j.kind == "prismatic")
-        return {x: zero[k] for k, x in enumerate("xyz")
-                if all(abs(p[k] - zero[k]) <= 1e-12 * reach for p in points)}
+                    q = rng.uniform(j.lower if j.lower is not None else -1.0,
+                                    j.upper if j.upper is not None else 1.0)
+                    pos = _add(pos, [q * x for x in axis])
+                else:
+                    rot = _matmul(rot, _axis_rotation(j.axis, rng.uniform(-math.pi, math.pi)))
+                body_rot = _matmul(rot, c)  # the MBSL frame of the link just moved
+            if offset is not None:  # a point of the tip link, in its URDF frame
+                pos = _add(pos, _apply(rot, offset))
+            jac_p = [[], [], []]
+            jac_axes = [[[], [], []] for _ in range(3)]
+            jac_w = [[], [], []]
+            for kind, axis, origin in columns:
+                if kind == "prismatic":
+                    v, w = axis, [0.0, 0.0, 0.0]
+                else:
+                    v, w = _cross(axis, [a - b for a, b in zip(pos, origin)]), axis
+                for i in range(3):
+                    jac_p[i].append(v[i])
+                    jac_w[i].append(w[i])
+                for k in range(3):
+                    d = _cross(w, [body_rot[i][k] for i in range(3)])
+                    for i in range(3):
+                        jac_axes[k][i].append(d[i])
+            out.append((jac_p, jac_axes, jac_w))
+        return out
 
     def limit(self, j: Joint, name: str, unlimited: list, degenerate: list) -> None:
         el = j.limit_element

@@ -93,7 +93,7 @@ class Lowering:
     quantities to (lo, hi, span) search ranges; ``limits`` maps distance joints to the
     (lo, hi) of their limit; ``soft`` holds required quantities that may be absent (a
     translating body's angle, asked for as part of its pose); ``roles`` the required
-    quantities a role (output, input, singular wrt, --wrt) names."""
+    quantities of interest (the singular wrt set, or --wrt's)."""
 
     def __init__(self, model: Model, required: dict, bounds: dict, limits: dict,
                  values: dict, file: str, soft: frozenset = frozenset(),

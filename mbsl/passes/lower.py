@@ -209,30 +209,35 @@ class _Lowerer:
     # ----------------------------------------------------------- mechanism
     def required_quantities(self) -> tuple[dict, set, set]:
         """The quantities that must be variables: those a role, singular wrt, --wrt, a
-        bound, a section or a distance limit names (spec: mechanisms, quantities); and the
-        ones a role or the wrt set names (a spatial body's orientation there is a point of
-        SO(3): the geometry represents it so that the rows saying "this is a rotation" are
-        in its own variables only)."""
+        bound, a section or a distance limit names (spec: mechanisms, quantities); and,
+        of those, the variables of interest (singular wrt, or --wrt)."""
         required: dict[str, Optional[Span]] = {}
         soft: set[str] = set()  # a body's angle, asked for as part of its pose
-        roles: set[str] = set()
+        # the keys each role names ("output", "input", "names": singular wrt's list,
+        # "wrt": --wrt's), and which of them the variables of interest come from
+        named: dict[str, set] = {"output": set(), "input": set(), "names": set(), "wrt": set()}
+        interest = "none"
 
-        def add(name: str, span: Optional[Span], role: bool = False):
+        def add(name: str, span: Optional[Span], role: Optional[str] = None):
             key = self.mnames.key(name, span, self.file)
             if key is None:
                 return
             parts = self.mnames.expand(key)
             for k in parts:
                 required.setdefault(k, span)
-                if role:
-                    roles.add(k)
+                if role is not None:
+                    named[role].add(k)
                 if len(parts) > 1 and k.endswith((".angle", ".orientation")):
                     soft.add(k)
 
         for st in self.program.statements:
-            if isinstance(st, (S.RoleStmt, S.SingularStmt)):
+            if isinstance(st, S.RoleStmt):
                 for ident in st.names:
-                    add(ident.name, ident.span, True)
+                    add(ident.name, ident.span, st.role)
+            elif isinstance(st, S.SingularStmt):
+                interest = {"outputs": "output", "inputs": "input"}.get(st.role, st.role)
+                for ident in st.names:
+                    add(ident.name, ident.span, "names")
             elif isinstance(st, S.BoundItem):
                 add(st.quantity.name, st.quantity.span)
             elif isinstance(st, S.SectionItem):
@@ -248,9 +253,16 @@ class _Lowerer:
                 (("none",), ("outputs",), ("inputs",)):
             for n in self.options.wrt:
                 try:
-                    add(n, None, True)
+                    add(n, None, "wrt")
                 except MbslError as err:  # no span to show: say where the name came from
                     raise MbslError(f"--wrt: {err.message}", file=self.file) from None
+        if self.options.wrt is not None:
+            interest = {("none",): "none", ("outputs",): "output",
+                        ("inputs",): "input"}.get(tuple(self.options.wrt), "wrt")
+        # the quantities of interest: a spatial body's orientation there is a point of
+        # SO(3), and the geometry writes its frame so that the rows saying "this is a
+        # rotation" are in its own variables only
+        roles = named.get(interest, set())
         return required, soft, roles
 
     def bound_ranges(self) -> dict:
