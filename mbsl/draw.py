@@ -675,10 +675,13 @@ def figure(scene: Scene, title: str):
 
 
 # ----------------------------------------------------- trace --draw panels
-def pick_configurations(result, num, q: list, n: int) -> list[np.ndarray]:
+def pick_configurations(result, num, q: list, n: int, plane=None) -> list[np.ndarray]:
     """Up to n distinct configurations among the traced points, spread out: farthest-point
-    sampling in the configuration variables (scaled by their ranges), starting from the
-    first traced point. Deterministic."""
+    sampling, starting from the first traced point, in the picture's plane when given
+    (the (k, 2) plotted coordinates of the traced points: what the reader sees numbered,
+    so every curve of the picture gets its turn), with the configuration variables
+    (scaled by their ranges) as a small tie-breaker between points drawn at one place.
+    Deterministic."""
     qi = [num.index(name) for name in q]
     pts = result.points[:, qi] if len(result.points) else np.zeros((0, len(qi)))
     if len(pts) == 0 or n < 1:
@@ -686,14 +689,25 @@ def pick_configurations(result, num, q: list, n: int) -> list[np.ndarray]:
     span = (num.hi - num.lo)[qi]
     scale = np.where(span > 0, span, 1.0)
     z = pts / scale
+    if plane is not None:
+        uv = np.asarray(plane, dtype=float)
+        extent = np.ptp(uv, axis=0)
+        uv = uv / np.where(extent > 0, extent, 1.0)
+
+    def distance(k):
+        d = np.max(np.abs(z - z[k]), axis=1)
+        if plane is not None:
+            d = np.max(np.abs(uv - uv[k]), axis=1) + 1e-3 * d
+        return d
+
     chosen = [0]
-    dist = np.max(np.abs(z - z[0]), axis=1)
+    dist = distance(0)
     while len(chosen) < n:
         k = int(np.argmax(dist))
-        if dist[k] <= 1e-6:  # no other distinct configuration
+        if dist[k] <= 1e-9:  # no other distinct configuration
             break
         chosen.append(k)
-        dist = np.minimum(dist, np.max(np.abs(z - z[k]), axis=1))
+        dist = np.minimum(dist, distance(k))
     return [result.points[k] for k in chosen]
 
 
@@ -707,7 +721,10 @@ def trace_figure(result, num, xy, angles: dict, title: str, system: System, n: i
     scenes drawn, in their numbering order."""
     from .trace import column, plot_projection
     geometry = Geometry(system)
-    picks = pick_configurations(result, num, list(geometry.names), n)
+    plane = np.column_stack([column(num, result.points, xy[0], angles),
+                             column(num, result.points, xy[1], angles)]) \
+        if len(result.points) else None
+    picks = pick_configurations(result, num, list(geometry.names), n, plane)
     # number them in reading order of the trace picture: left to right, then top down
     uv = [(float(column(num, p[None, :], xy[0], angles)[0]),
            float(column(num, p[None, :], xy[1], angles)[0])) for p in picks]

@@ -139,12 +139,15 @@ def _accept(num: NumericSystem, x: np.ndarray) -> Optional[np.ndarray]:
     return None
 
 
-def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True) -> Optional[np.ndarray]:
+def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
+            tr_solver: str = "exact") -> Optional[np.ndarray]:
     """The point of the solution set reached from x0, or None.
 
     First a bounded Gauss-Newton (minimum-norm Newton steps, each iterate projected on
-    the ranges: cheap, about 2 ms); if it fails and fallback is set, scipy's bounded
-    least_squares (trust-region reflective), polished by Newton."""
+    the ranges: cheap, under a millisecond); if it fails and fallback is set, scipy's
+    bounded least_squares (trust-region reflective, its subproblems by SVD, or by LSMR
+    for trace's seeds: 2 ms less per iteration on a 109x110 system, and as many seeds
+    reach the set), polished by Newton."""
     with np.errstate(all="ignore"):
         x = _accept(num, newton_polish(num, np.clip(x0, num.lo, num.hi), 25, clip=True))
         if x is not None or not fallback:
@@ -155,7 +158,7 @@ def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True) -> Option
         wide = np.where(hi > lo, hi, lo + 1e-12)  # least_squares needs lo < hi
         try:
             sol = least_squares(num.F, np.clip(x0, lo, wide), jac=num.J, bounds=(lo, wide),
-                                method="trf", x_scale="jac", max_nfev=25, tr_solver="lsmr")
+                                method="trf", x_scale="jac", max_nfev=25, tr_solver=tr_solver)
         except (ValueError, np.linalg.LinAlgError, FloatingPointError):
             return None
         if not np.all(np.isfinite(sol.fun)) or np.max(np.abs(sol.fun), initial=0.0) > 1e-3:
@@ -564,7 +567,7 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     span = np.where(num.hi > num.lo, num.hi - num.lo, 0.0)
     for i in range(n_seeds):
         x0 = num.lo + rng.random(num.n) * span
-        x = project(num, x0, fallback=len(converged) < 10)
+        x = project(num, x0, fallback=len(converged) < 10, tr_solver="lsmr")
         if bar:
             bar.update(1)
         if x is None:

@@ -437,3 +437,29 @@ def test_other_targets_name_the_flag(mbslc, monkeypatch):
     code, mbs, err = mbslc("three_r_phi.cuik", "--section", "x = 2*l3", "--target", "mbs")
     assert code == 0, err
     assert mbs.endswith("\n# section x = 2*l3\nsection x - 2*l3 = 0\n")
+
+
+def test_a_section_outside_the_angles_limit_is_refused(mbslc):
+    """An angle held outside its own limit leaves nothing to trace: refused, naming both
+    (modulo 2 pi: j1 = 2*pi is j1 = 0, inside)."""
+    src = str(EXAMPLES / "three_r_joints.mbs")
+    code, out, err = mbslc("check", src, "--section", "j1 = 1.5")
+    assert code == 1
+    assert err == (
+        "--section 1:1:1: error: this section holds 'j1' at 1.5, outside its limit "
+        "[-1.0472, 1.0472]: the section of the singular set is empty\n"
+        "    1 | j1 = 1.5\n"
+        "      | ^~~~~~~~\n"
+        f"{src}:16:1: note: the limit is here\n"
+        "   16 | limit j1 in [-pi/3, pi/3]\n"
+        "      | ^~~~~~~~~~~~~~~~~~~~~~~~~\n")
+    code, out, err = mbslc("check", src, "--section", "j1 = 2*pi")
+    assert code == 0, err
+
+
+def test_a_urdf_limit_is_named_in_the_urdf(mbslc):
+    urdf = str(ROOT / "tests" / "urdf" / "so100.urdf")
+    code, out, err = mbslc("check", urdf, "--tip", "gripper", "--section", "elbow_flex = 1")
+    assert code == 1
+    assert f"{urdf}:226:5: note: the limit is here\n" in err
+    assert "  226 |     <limit lower=\"-3.14158\" upper=\"0\"" in err

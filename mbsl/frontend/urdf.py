@@ -882,16 +882,19 @@ class _Writer:
 def relocate(diag: Diagnostic, imported: Imported, mbs_file: str) -> Diagnostic:
     """A diagnostic of the generated MBSL text, located at the URDF element behind the line
     (the generated statement quoted in a note)."""
-    if diag.span is None or diag.span.file != mbs_file:
-        return diag
+    def moved(n: Note) -> Note:
+        if n.span is None or n.span.file != mbs_file:
+            return n
+        return Note(n.message, imported.line_spans.get(n.span.line, imported.robot_span))
+
+    if diag.span is None or diag.span.file != mbs_file:  # its notes may still point there
+        return Diagnostic(diag.severity, diag.message, diag.span,
+                          tuple(moved(n) for n in diag.notes), diag.file)
     lines = imported.text.splitlines()
     line = diag.span.line
     span = imported.line_spans.get(line, imported.robot_span)
     statement = lines[line - 1] if 1 <= line <= len(lines) else ""
     statement = statement.split("  #")[0].strip()
     notes = (Note(f"in the imported MBSL statement '{statement}' (mbslc import shows the "
-                  "whole text)"),) + tuple(
-        Note(n.message, imported.line_spans.get(n.span.line, imported.robot_span)
-             if n.span is not None and n.span.file == mbs_file else n.span)
-        for n in diag.notes)
+                  "whole text)"),) + tuple(moved(n) for n in diag.notes)
     return Diagnostic(diag.severity, diag.message, span, notes, diag.file)

@@ -541,6 +541,7 @@ class _Lowerer:
             return None
         value = self.constant(st.rhs, "the angle of a section")
         v = float(value)
+        self._section_within_limit(name, v, st)
         c, s_ = sympy.Symbol(cos), sympy.Symbol(sin)
         # sin(A - v) = sin(A) cos(v) - cos(A) sin(v)
         expr = s_ * sympy.cos(value) - c * sympy.sin(value)
@@ -551,6 +552,22 @@ class _Lowerer:
         self.section_halves.append((half[0], half[1], st.span))
         return Equation(expr, "section", origin,
                         note=f"{name} = {self.program.source_of(st.rhs.span)}")
+
+    def _section_within_limit(self, name: str, v: float, st: S.SectionItem) -> None:
+        """A section that holds an angle outside its own limit cuts nothing: the section
+        is empty, and trace would find no point without saying why (a slip of sign, or
+        degrees for radians). Angles compare modulo 2 pi."""
+        for lim in self.program.statements:
+            if not (isinstance(lim, S.LimitStmt) and isinstance(lim.target, S.Name)
+                    and lim.target.name == name):
+                continue
+            lo = float(self.constant(lim.range.lo, "the lower bound of a limit"))
+            hi = float(self.constant(lim.range.hi, "the upper bound of a limit"))
+            k = math.ceil((lo - v) / (2 * math.pi) - 1e-12)
+            if v + 2 * math.pi * k > hi + 1e-12:
+                raise MbslError(f"this section holds '{name}' at {v:.6g}, outside its limit "
+                                f"[{lo:.6g}, {hi:.6g}]: the section of the singular set is "
+                                "empty", st.span, [Note("the limit is here", lim.span)])
 
     # ------------------------------------------------------------ expressions
     def lower(self, e: S.Expr, mode: str) -> sympy.Expr:
