@@ -353,3 +353,34 @@ def test_direction_is_not_a_number(line, message):
     with pytest.raises(MbslError) as exc:
         compile_text(source, "bad.mbs")
     assert exc.value.message == message
+
+
+def test_z_axis_of_interest_gets_its_own_unit_row():
+    """For B.z_axis the free pair of the frame is (w, u) and v = w x u: w.w = 1 is a row in
+    the variables of interest only (without it w's sphere would not be counted and the
+    system would hold everywhere). A universal joint's pointing map is singular where the
+    pointed axis lies along the first joint axis: w = ±x."""
+    source = """spatial
+body b
+universal u: ground(0, 0, 0) -- b(0, 0, 0) axes (1, 0, 0), (0, 1, 0)
+output b.z_axis
+singular wrt outputs
+"""
+    system = compile_text(source, "uz.mbs")
+    assert [system.equations[i].note for i in system.rank.rows_without_multiplier] == \
+        ["w.w = 1"]
+    notes = [e.note for e in system.equations[:6]]
+    assert notes == ["w.w = 1", "u.u = 1", "w.u = 0", "vx = (w x u)x", "vy = (w x u)y",
+                     "vz = (w x u)z"]
+    assert system.rank.expected_dimension == 1
+    num = NumericSystem.from_system(system)
+    result = trace(num, 50, 0.05, 0)
+    w = result.points[:, [num.index(f"b_w{c}") for c in "xyz"]]
+    assert len(w) > 100
+    assert np.allclose(np.abs(w[:, 0]), 1, atol=1e-9)
+    # Φ holds at the universal joint's configurations, with the frame by forward kinematics
+    p = Phi(system)
+    rng = np.random.default_rng(0)
+    for a, b in rng.uniform(-np.pi, np.pi, (10, 2)):
+        values = {**frame("b", rot(X, a) @ rot(Y, b))}
+        assert p.residual(values) < 1e-12

@@ -171,6 +171,23 @@ class SpatialLowering(Lowering):
                 out.add(self.class_of[base])
         return out - self.fixed
 
+    def free_pair(self, cls: str) -> tuple[int, int]:
+        """The two axes of a free frame written as unit and orthogonal (the third their
+        cross product), in cyclic order (0, 1), (1, 2) or (2, 0): those of interest."""
+        wanted = set()
+        for key in self.roles:
+            base, _, attr = key.partition(".")
+            if attr in DIRECTIONS and self.class_of.get(base) == cls:
+                wanted.add(DIRECTIONS.index(attr))
+        if wanted == {1, 2}:
+            return 1, 2
+        if wanted == {0, 2}:
+            return 2, 0
+        if len(wanted) == 1:
+            k = wanted.pop()
+            return k, (k + 1) % 3
+        return 0, 1
+
     def attach(self, j: Joint, child: str, parent: str, sign: int):
         """A tree joint whose child's orientation is of interest: the child's frame is free
         (u.u = 1, v.v = 1, u.v = 0, w = u x v: exactly SO(3)) and the joint adds exactly the
@@ -257,13 +274,20 @@ class SpatialLowering(Lowering):
     def emit_rotation_equations(self):
         for rep, f in self.frames.items():
             if f.kind in ("free", "attached"):
-                u, v, w = f.columns()
+                cols = f.columns()
                 origin = f.origin
-                self.eq(dot(u, u) - 1, origin, "u.u = 1")
-                self.eq(dot(v, v) - 1, origin, "v.v = 1")
-                self.eq(dot(u, v), origin, "u.v = 0")
-                for wi, ci, axis in zip(w, cross(u, v), "xyz"):
-                    self.eq(wi - ci, origin, f"w{axis} = (u x v){axis}")
+                # two axes free, unit and orthogonal, the third their cross product (in
+                # cyclic order: w = u x v, u = v x w, v = w x u, all det R = +1); the free
+                # pair holds the axes of interest, whose unit rows are then in their own
+                # variables (a direction's S^2 counted once, by the zero-row rule)
+                p, q = self.free_pair(rep)
+                r = 3 - p - q
+                a, b, c = FRAME[p], FRAME[q], FRAME[r]
+                self.eq(dot(cols[p], cols[p]) - 1, origin, f"{a}.{a} = 1")
+                self.eq(dot(cols[q], cols[q]) - 1, origin, f"{b}.{b} = 1")
+                self.eq(dot(cols[p], cols[q]), origin, f"{a}.{b} = 0")
+                for ci, ei, axis in zip(cols[r], cross(cols[p], cols[q]), "xyz"):
+                    self.eq(ci - ei, origin, f"{c}{axis} = ({a} x {b}){axis}")
                 if f.kind == "attached":
                     j = self.m.joint(f.joint)
                     self.close_orientation(j, self.joint_origin(j, "orientation of"))
