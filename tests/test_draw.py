@@ -427,3 +427,25 @@ def test_spatial_mechanism_drawn_in_3d(mbslc, tmp_path):
     assert [a.name for a in fig.axes] == ["3d"]
 
 
+
+
+def test_spatial_revolute_axes_are_drawn_in_the_world():
+    """Each spatial revolute joint carries its axis, turned by its first body's rotation
+    (the PUMA-like arm at forward kinematics: j2's axis is Rz(j1)·y, j4's is the forearm's
+    x, j5's the first wrist body's y)."""
+    import sys
+    sys.path.insert(0, os.path.dirname(__file__))
+    from test_pose import PUMA_NO_SECTION, puma_fk, rot
+    from mbsl.driver import compile_text
+    system = compile_text(PUMA_NO_SECTION, "puma_arm.mbs")
+    q = np.array([0.3, -0.4, 0.9, 0.2, -1.1, 0.5])
+    values, _ = puma_fk(q)
+    scene = Geometry(system).scene(values)
+    waist = rot([0, 0, 1], q[0])
+    upper = waist @ rot([0, 1, 0], q[1])
+    fore = upper @ rot([0, 1, 0], q[2])
+    wrist1 = fore @ rot([1, 0, 0], q[3])
+    expected = {"j1": [0, 0, 1], "j2": waist[:, 1], "j3": upper[:, 1], "j4": fore[:, 0],
+                "j5": wrist1[:, 1]}
+    for name, axis in expected.items():
+        assert np.allclose(_joint(scene, name).direction, axis, atol=1e-12), name
