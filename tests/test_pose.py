@@ -384,3 +384,16 @@ singular wrt outputs
     for a, b in rng.uniform(-np.pi, np.pi, (10, 2)):
         values = {**frame("b", rot(X, a) @ rot(Y, b))}
         assert p.residual(values) < 1e-12
+
+
+def test_a_five_dof_arms_pose_gets_a_hint():
+    """A 5R arm asked for its hand's pose (6 freedoms) holds the singularity system
+    everywhere: the warning says what to ask instead."""
+    source = FIVE_R.replace("output T, tool.x_axis", "output tool")
+    system = compile_text(source, "five_r.mbs")
+    messages = [w.message for w in system.warnings]
+    assert any(m.startswith("12 variables of interest, minus 6 rows without z entry, exceed "
+                            "the mobility nq - ne = 5") and
+               m.endswith("(the pose of 'tool' has 6 freedoms; for 5 ask for a point and one "
+                          "axis of the body that the joints turn: 'output P, tool.x_axis', "
+                          "'.y_axis' or '.z_axis')") for m in messages), messages

@@ -119,10 +119,30 @@ def run(system: System) -> System:
     if nu - len(without) > nq - ne:
         warnings.append(warning(f"{nu} variables of interest, minus {len(without)} rows without "
                                 f"z entry, exceed the mobility nq - ne = {nq - ne}: the "
-                                "singularity set may be empty or degenerate", system.wrt_span))
+                                "singularity set may be empty or degenerate"
+                                + _pose_hint(system, nq - ne), system.wrt_span))
     if not xis:
         warnings.append(warning("no equation involves the non-interest variables: "
                                 "no rank condition is generated", system.wrt_span))
     return system.replace(variables=system.variables + tuple(new_vars),
                           equations=system.equations + tuple(new_eqs), rank=rank,
                           warnings=tuple(warnings), passes=system.passes + ("rank",))
+
+
+def _pose_hint(system: System, mobility: int) -> str:
+    """What to ask instead when a spatial body's whole orientation is of interest and the
+    mechanism has fewer freedoms than a pose: a 5-DOF arm's task is a point and an axis."""
+    mech = system.mechanism
+    if mech is None:
+        return ""
+    wrt = set(system.wrt)
+    for key, q in mech.quantities.items():
+        if q.kind == "orientation" and q.variables and set(q.variables) <= wrt:
+            body = key.split(".")[0]
+            if mobility == 5:
+                return (f" (the pose of '{body}' has 6 freedoms; for 5 ask for a point "
+                        f"and one axis of the body that the joints turn: 'output P, "
+                        f"{body}.x_axis', '.y_axis' or '.z_axis')")
+            return (f" (the orientation of '{body}' alone has 3 freedoms, its pose 6, "
+                    f"against the mechanism's {mobility})")
+    return ""
