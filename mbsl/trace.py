@@ -166,6 +166,57 @@ def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
         return _accept(num, newton_polish(num, sol.x))
 
 
+class _Stages:
+    """A seed in two stages, for a system with rank conditions: the configuration first,
+    then the multipliers. Random multipliers are far from any solution, and Newton from a
+    random point of the whole box rarely reaches the set (on the Panda's section 1 seed
+    in 60, at 0.2 s each through least_squares). Instead: Newton on the equations
+    without multipliers (Φ, its limits, the sections) over the configuration variables;
+    there the rank rows are linear in ξ, A(q)·ξ, and the unit ξ that best solves them is
+    the right singular vector of A's smallest singular value; Newton on the whole
+    system from that point then only has to move q onto the singular set (6 seeds in 60
+    on the Panda, 17 on the UR5's section, at a few ms each)."""
+
+    def __init__(self, num: NumericSystem):
+        self.num = num
+        mult = np.array(num.multipliers, dtype=int)
+        self.mult = mult
+        self.q = np.array([k for k in range(num.n) if k not in set(mult.tolist())], dtype=int)
+        touched = np.zeros(num.m, dtype=bool)
+        if len(mult) and num._rows is not None:
+            touched[np.unique(num._rows[np.isin(num._cols, mult)])] = True
+        self.phi = np.flatnonzero(~touched)
+        self.rank_rows = np.flatnonzero(touched)
+        self.usable = len(mult) > 0 and len(self.rank_rows) > 0 and len(self.q) > 0
+
+    def seed(self, x0: np.ndarray) -> Optional[np.ndarray]:
+        if not self.usable:
+            return None
+        num, q, mult = self.num, self.q, self.mult
+        x = np.clip(x0, num.lo, num.hi)
+        for _ in range(25):
+            f = num.F(x)[self.phi]
+            if np.max(np.abs(f), initial=0.0) < 1e-12:
+                break
+            dx = min_norm_step(num.J(x)[np.ix_(self.phi, q)], f)
+            x[q] = np.clip(x[q] + dx, num.lo[q], num.hi[q])
+            if not np.all(np.isfinite(x)):
+                return None
+        if np.max(np.abs(num.F(x)[self.phi]), initial=0.0) > 1e-9:
+            return None
+        # the rows linear in ξ (the rank conditions; not the normalization): F = A ξ
+        f = num.F(x)
+        a = num.J(x)[np.ix_(self.rank_rows, mult)]
+        linear = np.abs(f[self.rank_rows] - a @ x[mult]) <= 1e-9 * (1 + np.abs(f[self.rank_rows]))
+        if not linear.any():
+            return None
+        xi = np.linalg.svd(a[linear])[2][-1]
+        if xi[0] < 0:  # ξ and -ξ solve the same system: ξ1 >= 0
+            xi = -xi
+        x[mult] = xi
+        return _accept(num, newton_polish(num, x, 25, clip=True))
+
+
 def local_dimension(num: NumericSystem, x: np.ndarray) -> int:
     return num.n - numeric_rank(num.J(x))
 
@@ -565,9 +616,14 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     face_seeds: list[np.ndarray] = []
     dimension: Optional[int] = None
     span = np.where(num.hi > num.lo, num.hi - num.lo, 0.0)
+    stages = _Stages(num)
     for i in range(n_seeds):
         x0 = num.lo + rng.random(num.n) * span
-        x = project(num, x0, fallback=len(converged) < 10, tr_solver="lsmr")
+        x = project(num, x0, fallback=False)
+        if x is None:
+            x = stages.seed(x0)
+        if x is None and len(converged) < 10:
+            x = project(num, x0, fallback=True, tr_solver="lsmr")
         if bar:
             bar.update(1)
         if x is None:
