@@ -619,11 +619,12 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     stages = _Stages(num)
     for i in range(n_seeds):
         x0 = num.lo + rng.random(num.n) * span
-        x = project(num, x0, fallback=False)
-        if x is None:
-            x = stages.seed(x0)
-        if x is None and len(converged) < 10:
-            x = project(num, x0, fallback=True, tr_solver="lsmr")
+        # the two-stage seed first (on the examples and robots it reaches the set 1.1 to
+        # 12 times as often as Newton from the random point, for less time); Newton from
+        # the point itself, and least_squares, while fewer than 10 seeds have converged
+        x = stages.seed(x0)
+        if x is None and (not stages.usable or len(converged) < 10):
+            x = project(num, x0, fallback=len(converged) < 10, tr_solver="lsmr")
         if bar:
             bar.update(1)
         if x is None:
