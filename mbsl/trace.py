@@ -109,7 +109,7 @@ def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
         except np.linalg.LinAlgError:
             dx = None
         if dx is not None and np.all(np.isfinite(dx)) and \
-                np.linalg.norm(jac @ dx + f) <= 1e-9 * (np.linalg.norm(f) + 1e-300):
+                np.linalg.norm(jac @ dx + f) <= 1e-6 * (np.linalg.norm(f) + 1e-300):
             return dx
     return np.linalg.lstsq(jac, -f, rcond=None)[0]
 
@@ -621,10 +621,13 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
         x0 = num.lo + rng.random(num.n) * span
         # the two-stage seed first (on the examples and robots it reaches the set 1.1 to
         # 12 times as often as Newton from the random point, for less time); Newton from
-        # the point itself, and least_squares, while fewer than 10 seeds have converged
+        # the point itself, and least_squares while fewer than 10 seeds have converged
+        # (with the two-stage seed: until one has, at 0.4 s a least_squares on 159
+        # variables)
         x = stages.seed(x0)
-        if x is None and (not stages.usable or len(converged) < 10):
-            x = project(num, x0, fallback=len(converged) < 10, tr_solver="lsmr")
+        few = len(converged) < (1 if stages.usable else 10)
+        if x is None and (not stages.usable or few):
+            x = project(num, x0, fallback=few, tr_solver="lsmr")
         if bar:
             bar.update(1)
         if x is None:
