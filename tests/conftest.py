@@ -4,6 +4,14 @@ Golden files live in tests/golden/. After a deliberate change of output,
 review the diff and rewrite them with
 
     pytest --update-golden
+
+The project's own data files are in the repository: tests/reference/ (the
+report's systems), tests/cuik-solutions/ (the real solver's outputs on our
+systems), tests/urdf/, tests/twins/, tests/sol/. Files of the CuikSuite
+distribution (GPLv3: its example .cuik files, the corpus) stay outside: they
+are read from ../shared (MBSL_SHARED names another folder) or from a CuikSuite
+checkout named by MBSL_CUIKSUITE, and the tests that need them skip without
+them (fail where CI is set).
 """
 
 from __future__ import annotations
@@ -19,7 +27,25 @@ from mbsl.passes import Options
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
 GOLDEN = Path(__file__).resolve().parent / "golden"
+TESTS = Path(__file__).resolve().parent
+REFERENCE = TESTS / "reference"
+SOLUTIONS = TESTS / "cuik-solutions"
 SHARED = Path(os.environ.get("MBSL_SHARED", ROOT.parent / "shared"))
+CUIKSUITE_VAR = "MBSL_CUIKSUITE"
+
+#: The corpus of real .cuik files from CuikSuite's examples, named FOLDER__FILE (the
+#: example folder and the file): ../shared/cuik-corpus/FOLDER__FILE, or
+#: $MBSL_CUIKSUITE/examples/FOLDER/FILE in a CuikSuite checkout.
+CORPUS_NAMES = [
+    "CableRobot__cable_eqs.cuik", "FiveBars__FiveBars_extra.cuik",
+    "FiveBars__FiveBars_sing.cuik", "FiveBars__singularityAvoidance_eqs.cuik",
+    "FourBars__extra.cuik", "ParallelPlatform__Dietmeier.cuik",
+    "ParallelPlatform__Griffis-Duffy_extra.cuik", "RobotHand__wafr_no_limits.cuik",
+    "SingFree__3RPR.cuik", "SingFree__3RPR_full.cuik", "SingFree__3RPR_sing.cuik",
+    "SingFree__simple.cuik", "SingFree__simple_sing.cuik", "Torus__torus_canny.cuik",
+    "UPU3__extra_eq_Tsai.cuik", "UPU3__extra_eq_rot.cuik",
+    "Unicycle__Unicycle_constraints.cuik", "Welding__Welding0D.cuik",
+]
 
 EXAMPLE_NAMES = sorted(p.stem for p in EXAMPLES.glob("*.mbs"))
 
@@ -54,23 +80,54 @@ def golden(request):
 
 
 #: On a CI machine (CI=true, as CI services set it) what a test needs must be there: a
-#: missing shared folder or pdflatex fails the test instead of skipping it.
+#: missing CuikSuite file or pdflatex fails the test instead of skipping it.
 IN_CI = os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
 
 
-def require(path: Path) -> Path:
-    """path (in the shared folder) if it exists; else skip the test, or fail it in CI."""
-    if not path.exists():
-        message = f"{path} is absent (the shared folder; MBSL_SHARED points elsewhere)"
+def cuiksuite_path(where: str, example: str | None = None) -> Path | None:
+    """Where a CuikSuite file is, or None: SHARED/WHERE (e.g. 'cuik-corpus/A__b.cuik'),
+    else $MBSL_CUIKSUITE/examples/EXAMPLE (by default the FOLDER__FILE name as
+    FOLDER/FILE)."""
+    local = SHARED / where
+    if local.exists():
+        return local
+    checkout = os.environ.get(CUIKSUITE_VAR, "").strip()
+    if checkout:
+        if example is None:
+            folder, _, name = Path(where).name.partition("__")
+            example = f"{folder}/{name}"
+        path = Path(checkout) / "examples" / example
+        if path.exists():
+            return path
+    return None
+
+
+def cuiksuite(where: str, example: str | None = None) -> Path:
+    """A file of the CuikSuite distribution (GPLv3, kept outside the repository), found as
+    cuiksuite_path says; else skip the test, or fail it in CI, saying what would run it."""
+    path = cuiksuite_path(where, example)
+    if path is None:
+        if example is None:
+            folder, _, name = Path(where).name.partition("__")
+            example = f"{folder}/{name}"
+        message = (f"needs CuikSuite's examples/{example} (GPLv3, not in the repository): "
+                   f"set {CUIKSUITE_VAR} to a CuikSuite checkout, or MBSL_SHARED to a folder "
+                   f"with {where} (default ../shared; now {SHARED})")
         if IN_CI:
             pytest.fail(message + ", and CI is set: the tests that need it must run")
         pytest.skip(message)
     return path
 
 
-@pytest.fixture
-def shared():
-    return require(SHARED)
+def corpus_paths() -> list[Path]:
+    """The corpus files found (none without ../shared/cuik-corpus or MBSL_CUIKSUITE)."""
+    found = (cuiksuite_path(f"cuik-corpus/{name}") for name in CORPUS_NAMES)
+    return [p for p in found if p is not None]
+
+
+def corpus_file(name: str) -> Path:
+    """One corpus file, or skip (fail in CI) saying what would run the test."""
+    return cuiksuite(f"cuik-corpus/{name}")
 
 
 @pytest.fixture

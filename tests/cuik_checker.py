@@ -1,4 +1,4 @@
-"""A strict, independent checker of the .cuik format (shared/spec/cuik-format.md).
+"""A strict, independent checker of the .cuik format (docs/cuik.md).
 
 Written from the spec alone: it does not import mbsl, so a bug in the
 compiler's printer cannot hide in the checker too. It is stricter than the

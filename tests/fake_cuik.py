@@ -1,7 +1,7 @@
 """A stand-in for the CUIK solver, for the tests of ``mbslc solve``'s runner.
 
 It is NOT a solver: it replays a real solution file made by the real
-``cuik`` (one of ../shared/cuik-solutions/*.sol) the way ``cuik NAME``
+``cuik`` (one of tests/cuik-solutions/*.sol) the way ``cuik NAME``
 writes one, so the runner's progress, interrupt and clean-up can be tested
 where no CuikSuite is installed. Like ``cuik NAME`` it
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLES, ROOT
+from conftest import EXAMPLES, ROOT, SOLUTIONS
 
 FAKE = Path(__file__).resolve().parent / "fake_cuik.py"
 IMPORT = Path(__file__).resolve().parent / "golden" / "import"
@@ -184,13 +184,13 @@ def test_draw_at_a_traced_row_is_the_appended_statements(mbslc, monkeypatch, tmp
 # -------------------------------------------------------------------- solve
 
 @pytest.fixture
-def stand_in(tmp_path, shared, monkeypatch):
+def stand_in(tmp_path, monkeypatch):
     """tests/fake_cuik.py as the cuik binary, replaying the real five_bar.sol."""
     exe = tmp_path / "bin" / "cuik-stand-in"
     exe.parent.mkdir()
     exe.write_text(f"#!/bin/sh\nexec '{sys.executable}' '{FAKE}' \"$@\"\n")
     exe.chmod(0o755)
-    monkeypatch.setenv("FAKE_CUIK_REPLAY", str(shared / "cuik-solutions" / "five_bar.sol"))
+    monkeypatch.setenv("FAKE_CUIK_REPLAY", str(SOLUTIONS / "five_bar.sol"))
     return exe
 
 

@@ -1,4 +1,4 @@
-"""mbslc trace --compare: CUIK's boxes (real solver output, ../shared/cuik-solutions)
+"""mbslc trace --compare: CUIK's boxes (real solver output, tests/cuik-solutions)
 against the numerically traced curves, both ways.
 
 The box size is the SIGMA of each file; the planar_stewart fixture was made
@@ -17,7 +17,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, compile_example
+from conftest import EXAMPLES, SOLUTIONS, compile_example, cuiksuite
 from mbsl.boxes import compare, report
 from mbsl.frontend.sol import read_file
 from mbsl.numeric import NumericSystem
@@ -42,14 +42,14 @@ def traced():
     return get
 
 
-def _sol(shared, name):
-    return read_file(str(shared / "cuik-solutions" / f"{name}.sol"))[0]
+def _sol(name):
+    return read_file(str(SOLUTIONS / f"{name}.sol"))[0]
 
 
 @pytest.mark.parametrize("name", EXAMPLES_COMPARED)
-def test_trace_and_cuik_agree(traced, shared, name):
+def test_trace_and_cuik_agree(traced, name):
     system, num, result = traced(name)
-    sol = _sol(shared, name)
+    sol = _sol(name)
     ag = compare(sol, result, num, safe_names(system))
     assert ag.sigma == sol.sigma and ag.tol == 1e-6
     assert "xi1" not in ag.variables and "x" in ag.variables
@@ -57,10 +57,10 @@ def test_trace_and_cuik_agree(traced, shared, name):
     assert ag.boxes_share >= 0.97, report(ag, sol, result, num, ("x", "y"))
 
 
-def test_missing_boxes_are_noticed_and_located(traced, shared):
+def test_missing_boxes_are_noticed_and_located(traced):
     # CUIK's boxes with y > 2 removed: the traced points there are off the boxes
     system, num, result = traced("three_r")
-    sol = _sol(shared, "three_r")
+    sol = _sol("three_r")
     y = sol.names.index("y")
     cut = dataclasses.replace(sol, boxes=tuple(b for b in sol.boxes if b.lo[y] < 2))
     ag = compare(cut, result, num, safe_names(system))
@@ -75,10 +75,10 @@ def test_missing_boxes_are_noticed_and_located(traced, shared):
     assert at and min(at) > 2  # where: the farthest points of each curve are above y = 2
 
 
-def test_missing_curves_are_noticed_and_located(traced, shared):
+def test_missing_curves_are_noticed_and_located(traced):
     # the traced curves cut off above y = 3: the boxes there have no curve
     system, num, result = traced("three_r")
-    sol = _sol(shared, "three_r")
+    sol = _sol("three_r")
     y = num.index("y")
     pieces, labels = [], []
     for piece, label in zip(result.pieces, result.labels):
@@ -100,17 +100,17 @@ def test_missing_curves_are_noticed_and_located(traced, shared):
         assert sol.boxes[number - 1].hi[j] > 3 - sol.sigma
 
 
-def test_another_systems_boxes_disagree(traced, shared):
+def test_another_systems_boxes_disagree(traced):
     # five_bar's boxes share x, y, c1, s1, c2, s2 with the 3R arm, not its curves
     system, num, result = traced("three_r")
-    ag = compare(_sol(shared, "five_bar"), result, num, safe_names(system))
+    ag = compare(_sol("five_bar"), result, num, safe_names(system))
     assert ag.variables == ("x", "y", "c1", "s1", "c2", "s2")
     assert ag.points_share < 0.2 and ag.boxes_share < 0.2
 
 
-def test_cli_trace_compare(mbslc, shared, tmp_path):
+def test_cli_trace_compare(mbslc, tmp_path):
     png = tmp_path / "c.png"
-    sol = shared / "cuik-solutions" / "five_bar.sol"
+    sol = SOLUTIONS / "five_bar.sol"
     code, out, err = mbslc("trace", str(EXAMPLES / "five_bar.mbs"), "--plot", "x,y",
                            "--compare", str(sol), "-o", str(png), "-q")
     assert code == 0, err
@@ -124,10 +124,15 @@ def test_cli_trace_compare(mbslc, shared, tmp_path):
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 
-def test_cli_trace_compare_errors(mbslc, shared, tmp_path):
+def test_cli_trace_compare_errors(mbslc, tmp_path):
     code, _, err = mbslc("trace", str(EXAMPLES / "two_r.mbs"), "--compare",
                          str(tmp_path / "none.sol"))
     assert code == 1 and "no such file" in err
+
+
+def test_cli_trace_compare_with_another_systems_boxes(mbslc):
+    """CuikSuite's own Welding0D.sol (not one of ours): it has no variable x."""
+    welding = cuiksuite("cuik-solutions/Welding0D.sol", "Welding/Welding0D.sol")
     code, _, err = mbslc("trace", str(EXAMPLES / "slider_crank.mbs"), "--plot", "x,th",
-                         "--compare", str(shared / "cuik-solutions" / "Welding0D.sol"), "-q")
+                         "--compare", str(welding), "-q")
     assert code == 1 and "the boxes have no variable x" in err

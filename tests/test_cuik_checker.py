@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import require
+from conftest import REFERENCE, corpus_file
 from cuik_checker import check, parse
 
 GOOD = """\
@@ -295,9 +295,9 @@ def test_simplifier_zero_width_range():
 
 
 # ------------------------------------------------------- real files
-def test_reference_files_pass(shared):
+def test_reference_files_pass():
     for name in ("seed_3R.cuik", "seed_planar_stewart.cuik"):
-        text = (shared / "reference" / name).read_text(encoding="utf-8")
+        text = (REFERENCE / name).read_text(encoding="utf-8")
         assert check(text) == [], name
         cuik, _ = parse(text)
         assert len(cuik.equations) == {"seed_3R.cuik": 24, "seed_planar_stewart.cuik": 16}[name]
@@ -309,9 +309,9 @@ COMPLETE_CORPUS = ["FiveBars__FiveBars_sing.cuik", "ParallelPlatform__Dietmeier.
 
 
 @pytest.mark.parametrize("name", COMPLETE_CORPUS)
-def test_complete_corpus_files_pass(shared, name):
+def test_complete_corpus_files_pass(name):
     """Files the real solver reads: the checker is strict but not wrong about them."""
-    path = require(shared / "cuik-corpus" / name)
+    path = corpus_file(name)
     assert check(path.read_text(encoding="utf-8")) == []
 
 

@@ -16,7 +16,7 @@ from contextlib import contextmanager
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from conftest import EXAMPLES, GOLDEN, SHARED, require
+from conftest import CORPUS_NAMES, EXAMPLES, GOLDEN, corpus_file, corpus_paths
 from mbsl.driver import compile_text
 from mbsl.errors import MbslError, render
 from mbsl.frontend.mbs import decode
@@ -263,13 +263,12 @@ def test_mutated_bytes(text, data):
 # (0.31e30853482 once took 45 s) fails the test instead of stalling it.
 
 CUIK_FILE = "fuzz.cuik"
-CORPUS = SHARED / "cuik-corpus"
 # the fragments of the corpus (files that \input others) stop at their first undeclared
 # name; the complete files, twice, and without their comment lines, reach the end
 _FRAGMENTS = {"CableRobot__cable_eqs", "FiveBars__FiveBars_extra", "FourBars__extra",
               "FiveBars__singularityAvoidance_eqs", "ParallelPlatform__Griffis-Duffy_extra",
               "UPU3__extra_eq_Tsai", "UPU3__extra_eq_rot", "Unicycle__Unicycle_constraints"}
-_CUIK_FILES = sorted(GOLDEN.glob("import/*.cuik")) + sorted(CORPUS.glob("*.cuik"))
+_CUIK_FILES = sorted(GOLDEN.glob("import/*.cuik")) + corpus_paths()
 _CUIK_TEXTS = [p.read_text(encoding="latin-1") for p in _CUIK_FILES]
 CUIK_SOURCES = _CUIK_TEXTS + ["\n".join(line for line in t.splitlines()
                                         if not line.lstrip().startswith(("%", "#", "//")))
@@ -316,8 +315,9 @@ def _first_variable(text: str):
 
 
 def test_the_corpus_is_fuzzed():
-    require(CORPUS)
-    assert len(CUIK_SOURCES) >= 2 * 18
+    for name in CORPUS_NAMES:
+        corpus_file(name)
+    assert len(CUIK_SOURCES) >= 2 * len(CORPUS_NAMES)
 
 
 _BLOCKS = (GOLDEN / "import" / "blocks.cuik").read_text(encoding="utf-8")

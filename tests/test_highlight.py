@@ -23,7 +23,7 @@ pygments = pytest.importorskip("pygments")
 from pygments.lexers import get_lexer_by_name, get_lexer_for_filename  # noqa: E402
 from pygments.token import Comment, Error, Keyword, Name  # noqa: E402
 
-from conftest import EXAMPLES, ROOT  # noqa: E402
+from conftest import CORPUS_NAMES, EXAMPLES, ROOT, corpus_file  # noqa: E402
 from mbsl.editor import textmate  # noqa: E402
 from mbsl.editor import vocabulary as V  # noqa: E402
 from mbsl.frontend.mbs import KEYWORDS, STATEMENT_KEYWORDS, _parser  # noqa: E402
@@ -95,15 +95,9 @@ def test_mbsl_lexer_token_kinds():
     assert toks["ground"] in Name.Builtin
 
 
-def cuik_corpus(shared):
-    files = sorted((shared / "cuik-corpus").glob("*.cuik"))
-    assert files
-    return files
-
-
-def test_cuik_lexer_on_the_corpus(shared):
+def test_cuik_lexer_on_the_corpus():
     lexer = get_lexer_by_name("cuik")
-    for path in cuik_corpus(shared):
+    for path in [corpus_file(name) for name in CORPUS_NAMES]:
         text = path.read_text(encoding="utf-8")
         tokens = list(lexer.get_tokens(text))
         errors = [v for t, v in tokens if t in Error]

@@ -1,8 +1,9 @@
 """The .cuik front end (mbslc FILE.cuik): import, re-emission, --wrt, the mbs translation.
 
-The corpus of real files is read from ../shared/cuik-corpus/ (GPL data, never
-copied here); the tests that need it skip when it is absent, and fail if CI is set. The small inputs
-in tests/golden/import/*.cuik are written for these tests.
+The corpus of real files is read from ../shared/cuik-corpus/ or a CuikSuite
+checkout named by MBSL_CUIKSUITE (conftest.corpus_file; GPL data, never
+copied here); the tests that need it skip when it is absent, and fail if CI is
+set. The small inputs in tests/golden/import/*.cuik are written for these tests.
 """
 
 from __future__ import annotations
@@ -16,14 +17,13 @@ from pathlib import Path
 import pytest
 import sympy
 
-from conftest import GOLDEN, SHARED, compile_example, require
+from conftest import GOLDEN, compile_example, corpus_file
 from mbsl.driver import compile_file, compile_text
 from mbsl.errors import MbslError
 from mbsl.passes import Options
 from mbsl.targets import TARGETS, render as render_target
 from mbsl.targets.base import TargetOptions
 
-CORPUS = SHARED / "cuik-corpus"
 INPUTS = GOLDEN / "import"
 
 #: The standalone systems of the corpus README: each must import.
@@ -55,9 +55,17 @@ MBS_LIMITS = {
 }
 
 
+class _Corpus:
+    """corpus / NAME: the corpus file NAME (conftest.corpus_file: skips, or fails in CI,
+    saying what would run the test where it is absent)."""
+
+    def __truediv__(self, name: str):
+        return corpus_file(name)
+
+
 @pytest.fixture
 def corpus():
-    return require(CORPUS)
+    return _Corpus()
 
 
 def _import(path, **options):

@@ -15,7 +15,7 @@ mechanism example:
   singular set;
 - the traced singular set is the right one: the four-bar's dead centres, the
   slider-crank's three points, the real CUIK solver's boxes for the 3R arm and
-  the planar Stewart platform (shared/cuik-solutions), and a real CUIK run on
+  the planar Stewart platform (tests/cuik-solutions), and a real CUIK run on
   the compiled mechanisms when a ``cuik`` binary is at hand (``MBSL_CUIK`` or
   ``cuik`` on PATH; skipped otherwise).
 """
@@ -38,14 +38,13 @@ import sympy
 from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 
-from conftest import EXAMPLES, ROOT, SHARED, compile_example
+from conftest import EXAMPLES, ROOT, SOLUTIONS, compile_example
 from mbsl.driver import compile_file, compile_text
 from mbsl.numeric import PHI_KINDS, NumericSystem, numeric_rank
 from mbsl.passes import Options
 from mbsl.trace import project, trace
 
 TWINS = Path(__file__).resolve().parent / "twins"
-SOLUTIONS = SHARED / "cuik-solutions"
 MECHANISMS = ("three_r_joints", "planar_stewart_legs", "four_bar", "five_bar_joints",
               "slider_crank_joints", "three_rrr")
 
@@ -787,13 +786,13 @@ def _against_solution(name, sol, rename, sigma):
     return box_agreement(points, centres, sigma)
 
 
-def test_three_r_joints_traces_cuiks_boxes_of_the_reports_three_r(shared):
+def test_three_r_joints_traces_cuiks_boxes_of_the_reports_three_r():
     traced_near, boxes_near = _against_solution("three_r_joints", "three_r.sol",
                                                 twin_map("three_r_joints"), 0.2)
     assert traced_near >= 0.99 and boxes_near >= 0.97
 
 
-def test_planar_stewart_legs_traces_cuiks_boxes_of_the_reports_stewart(shared):
+def test_planar_stewart_legs_traces_cuiks_boxes_of_the_reports_stewart():
     traced_near, boxes_near = _against_solution("planar_stewart_legs", "planar_stewart.sol",
                                                 twin_map("planar_stewart_legs"), 0.25)
     assert traced_near >= 0.99
@@ -804,7 +803,7 @@ def test_planar_stewart_legs_traces_cuiks_boxes_of_the_reports_stewart(shared):
     assert boxes_near >= 0.90
 
 
-def test_five_bar_joints_traces_cuiks_boxes_of_the_equation_level_five_bar(shared):
+def test_five_bar_joints_traces_cuiks_boxes_of_the_equation_level_five_bar():
     # five_bar.mbs eliminates the distal links; compared on what both have: P and the inputs
     system = example("five_bar_joints").system
     ca = system.mechanism.class_angles
@@ -847,7 +846,7 @@ def distinct_centres(names, lo, hi, keep):
 
 
 @pytest.mark.skipif(cuik_binary() is None, reason="no cuik binary (MBSL_CUIK or cuik on PATH)")
-def test_real_cuik_solves_the_compiled_mechanisms(tmp_path, shared, mbslc):
+def test_real_cuik_solves_the_compiled_mechanisms(tmp_path, mbslc):
     # isolated points: CUIK's boxes are the trace's points
     for name in ("four_bar", "slider_crank_joints"):
         _, num, result = traced(name)

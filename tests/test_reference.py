@@ -1,4 +1,4 @@
-"""The two normative examples against the report's systems (shared/reference).
+"""The two normative examples against the report's systems (tests/reference).
 
 The reference README allows: renaming of generated names, order of the
 equations, the sign of each equation, and tighter (still valid) ranges.
@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 import sympy
 
-from conftest import compile_example
+from conftest import REFERENCE, compile_example
 from cuik_checker import parse
 from mbsl.targets import TARGETS, TargetOptions, prepare, render
 
@@ -115,8 +115,8 @@ def rename(poly, mapping):
 
 
 # ------------------------------------------------------------ the systems
-def reference(shared, name):
-    text = (shared / "reference" / CASES[name][0]).read_text(encoding="utf-8")
+def reference(name):
+    text = (REFERENCE / CASES[name][0]).read_text(encoding="utf-8")
     cuik, problems = parse(text)
     assert problems == []
     return cuik
@@ -214,9 +214,9 @@ def multiplier_matching(ref_rank, gen_rank, row_map):
 # ------------------------------------------------------------------ tests
 @pytest.mark.parametrize("source", ["ir", "cuik"])
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_system_equals_reference(shared, name, source):
+def test_system_equals_reference(name, source):
     _, _, n_eq, n_var, n_phi = CASES[name]
-    ref = reference(shared, name)
+    ref = reference(name)
     assert len(ref.equations) == n_eq and len(ref.variables) == n_var
     system, polys, kinds, phi_mults, _ = generated(name, source)
     assert system.n_equations == n_eq and system.n_variables == n_var
@@ -259,8 +259,8 @@ def test_system_equals_reference(shared, name, source):
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_ranges_valid_and_at_least_as_tight(shared, name):
-    ref = reference(shared, name)
+def test_ranges_valid_and_at_least_as_tight(name):
+    ref = reference(name)
     system, _, _, _, ranges = generated(name, "cuik")
     ref_ranges = {v.name: (v.lo, v.hi) for v in ref.variables}
     plain = [n for n in ranges if not MULT.match(n)]

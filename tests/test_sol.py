@@ -1,7 +1,8 @@
 """The .sol front end (mbsl/frontend/sol.py) and mbslc sol.
 
 The fixtures are real solution files written by the real CUIK solver
-(../shared/cuik-solutions, skipped where absent), plus two broken ones of
+(tests/cuik-solutions; CuikSuite's own Welding0D.sol too where ../shared
+has it), plus two broken ones of
 our own in tests/sol: truncated.sol (slider_crank.sol cut inside box 4, as
 an interrupted run leaves it) and garbled.sol (a ';' for the ',' between
 the bounds of one interval).
@@ -15,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import SHARED, SOLUTIONS
 from mbsl.errors import MbslError
 from mbsl.frontend.sol import parse, read_file
 
@@ -23,13 +25,14 @@ BROKEN = HERE / "sol"
 
 
 def _fixtures():
-    from conftest import SHARED
-    folder = SHARED / "cuik-solutions"
-    return sorted(folder.glob("*.sol")) if folder.is_dir() else []
+    # CuikSuite's own example, solved by us: in the shared folder only (a CuikSuite
+    # checkout's Welding0D.sol was written by another version, beside another .param)
+    welding = SHARED / "cuik-solutions" / "Welding0D.sol"
+    return sorted(SOLUTIONS.glob("*.sol")) + ([welding] if welding.exists() else [])
 
 
-def _text(shared, name="slider_crank"):
-    return (shared / "cuik-solutions" / f"{name}.sol").read_text()
+def _text(name="slider_crank"):
+    return (SOLUTIONS / f"{name}.sol").read_text()
 
 
 def _error(text: str, partial: bool = False) -> MbslError:
@@ -60,8 +63,8 @@ def test_every_fixture_reads_back_with_its_box_count(path):
     assert st.processed_boxes == st.solution_boxes + st.empty_boxes + st.bisected_boxes
 
 
-def test_three_r_values(shared):
-    sol, _ = read_file(str(shared / "cuik-solutions" / "three_r.sol"))
+def test_three_r_values():
+    sol, _ = read_file(str(SOLUTIONS / "three_r.sol"))
     assert sol.names[:4] == ("x", "y", "c1", "s1") and len(sol.names) == 25
     last = sol.boxes[-1]
     assert last.number == 1179 and last.err == 0.00096576 and last.time == 22.85
@@ -73,8 +76,8 @@ def test_three_r_values(shared):
     assert sol.flags["SIMPLEX ENGINE"] == "clp"
 
 
-def test_a_box_may_span_lines(shared):
-    text = _text(shared)
+def test_a_box_may_span_lines():
+    text = _text()
     one = parse(text, "a.sol")
     # every interval on a line of its own, the box header split too
     spread = re.sub(r"\] ", "]\n      ", text).replace("):{ 9", "):{\n 9")
@@ -133,24 +136,24 @@ def test_garbled_fixture_is_a_located_error(mbslc):
      "expected a count after 'N solution boxes:'", 199),
     (lambda t: t[:t.index("END OF THE SOLUTION FILE")], "before 'END OF THE SOLUTION FILE'", None),
 ])
-def test_broken_files(shared, change, message, line):
-    err = _error(change(_text(shared)))
+def test_broken_files(change, message, line):
+    err = _error(change(_text()))
     assert message in err.message
     if line is not None:
         assert err.span.line == line, err.span
 
 
-def test_not_a_solution_file(shared):
-    cuik = (shared / "cuik-solutions" / "slider_crank.cuik").read_text()
+def test_not_a_solution_file():
+    cuik = (SOLUTIONS / "slider_crank.cuik").read_text()
     assert "CUIK input file" in _error(cuik).message
     assert "empty" in _error("").message
     assert "before its solutions" in _error("Random seed: 4\n% PARAMETERS:\n").message
 
 
-def test_cuts_and_mutations_raise_only_located_errors(shared):
+def test_cuts_and_mutations_raise_only_located_errors():
     # any prefix of a real file, and random one-character changes: a SolutionFile or an
     # MbslError with a span inside the file, never another exception
-    text = _text(shared)
+    text = _text()
     rng = random.Random(7)
     cuts = sorted(rng.sample(range(len(text)), 150))
     for k in cuts:
@@ -170,8 +173,8 @@ def test_cuts_and_mutations_raise_only_located_errors(shared):
 
 
 # ------------------------------------------------------------------- CLI
-def test_cli_sol_picture_csv_summary(mbslc, shared, tmp_path):
-    path = shared / "cuik-solutions" / "three_r.sol"
+def test_cli_sol_picture_csv_summary(mbslc, tmp_path):
+    path = SOLUTIONS / "three_r.sol"
     png, csv = tmp_path / "b.png", tmp_path / "b.csv"
     code, out, err = mbslc("sol", str(path), "-o", str(png), "--csv", str(csv))
     assert code == 0, err
@@ -189,8 +192,8 @@ def test_cli_sol_picture_csv_summary(mbslc, shared, tmp_path):
     assert not list(tmp_path.glob(".mbslc-*"))  # no temporary file left
 
 
-def test_cli_sol_svg_is_reproducible_and_plot_chooses_axes(mbslc, shared, tmp_path):
-    path = str(shared / "cuik-solutions" / "five_bar.sol")
+def test_cli_sol_svg_is_reproducible_and_plot_chooses_axes(mbslc, tmp_path):
+    path = str(SOLUTIONS / "five_bar.sol")
     a, b = tmp_path / "a.svg", tmp_path / "b.svg"
     assert mbslc("sol", path, "--plot", "c1,s1", "-o", str(a))[0] == 0
     assert mbslc("sol", path, "--plot", "c1,s1", "-o", str(b))[0] == 0
@@ -198,8 +201,8 @@ def test_cli_sol_svg_is_reproducible_and_plot_chooses_axes(mbslc, shared, tmp_pa
     assert b">c1<" in a.read_bytes() or b"c1" in a.read_bytes()
 
 
-def test_cli_sol_errors(mbslc, shared, tmp_path):
-    path = str(shared / "cuik-solutions" / "five_bar.sol")
+def test_cli_sol_errors(mbslc, tmp_path):
+    path = str(SOLUTIONS / "five_bar.sol")
     code, _, err = mbslc("sol", path, "--plot", "x,q", "-o", str(tmp_path / "p.png"))
     assert code == 1 and "'q' is not a variable of the boxes" in err
     assert not (tmp_path / "p.png").exists()

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLES, ROOT
+from conftest import EXAMPLES, ROOT, SOLUTIONS
 from mbsl import solve
 from mbsl.frontend.sol import read_file
 
@@ -29,7 +29,7 @@ FAKE = Path(__file__).resolve().parent / "fake_cuik.py"
 
 
 @pytest.fixture
-def stand_in(tmp_path, shared):
+def stand_in(tmp_path):
     """An executable wrapper that runs the stand-in with this interpreter."""
     exe = tmp_path / "bin" / "cuik-stand-in"
     exe.parent.mkdir()
@@ -38,8 +38,8 @@ def stand_in(tmp_path, shared):
     return exe
 
 
-def _replay(monkeypatch, shared, name, **env):
-    monkeypatch.setenv("FAKE_CUIK_REPLAY", str(shared / "cuik-solutions" / f"{name}.sol"))
+def _replay(monkeypatch, name, **env):
+    monkeypatch.setenv("FAKE_CUIK_REPLAY", str(SOLUTIONS / f"{name}.sol"))
     for k, v in env.items():
         monkeypatch.setenv(k, str(v))
 
@@ -75,8 +75,8 @@ def test_cuik_not_found_is_a_usage_error_that_says_what_to_do(mbslc, monkeypatch
 
 
 # ------------------------------------------------------------------ runner
-def test_runner_reports_progress_as_boxes_appear(stand_in, monkeypatch, shared, tmp_path):
-    _replay(monkeypatch, shared, "slider_crank", FAKE_CUIK_DELAY=0.15)
+def test_runner_reports_progress_as_boxes_appear(stand_in, monkeypatch, tmp_path):
+    _replay(monkeypatch, "slider_crank", FAKE_CUIK_DELAY=0.15)
     folder = tmp_path / "run"
     folder.mkdir()
     (folder / "s.cuik").write_text("")
@@ -91,8 +91,8 @@ def test_runner_reports_progress_as_boxes_appear(stand_in, monkeypatch, shared, 
     assert len(read_file(run.sol)[0].boxes) == 5
 
 
-def test_solve_with_the_stand_in(mbslc, stand_in, monkeypatch, shared, tmp_path):
-    _replay(monkeypatch, shared, "three_r", FAKE_CUIK_CHECK_SIGMA=0.2)
+def test_solve_with_the_stand_in(mbslc, stand_in, monkeypatch, tmp_path):
+    _replay(monkeypatch, "three_r", FAKE_CUIK_CHECK_SIGMA=0.2)
     monkeypatch.setenv("TMPDIR", str(tmp_path / "tmp"))
     (tmp_path / "tmp").mkdir()
     import tempfile
@@ -112,9 +112,9 @@ def test_solve_with_the_stand_in(mbslc, stand_in, monkeypatch, shared, tmp_path)
     assert list((tmp_path / "tmp").iterdir()) == []  # the work folder is gone
 
 
-def test_a_failing_solver_is_an_error_with_its_output(mbslc, stand_in, monkeypatch, shared,
+def test_a_failing_solver_is_an_error_with_its_output(mbslc, stand_in, monkeypatch,
                                                        tmp_path):
-    _replay(monkeypatch, shared, "slider_crank", FAKE_CUIK_EXIT=4)
+    _replay(monkeypatch, "slider_crank", FAKE_CUIK_EXIT=4)
     png = tmp_path / "p.png"
     code, out, err = mbslc("solve", str(EXAMPLES / "slider_crank.mbs"), "--cuik",
                            str(stand_in), "-o", str(png), "-q")
@@ -125,13 +125,13 @@ def test_a_failing_solver_is_an_error_with_its_output(mbslc, stand_in, monkeypat
     assert (Path(kept) / "slider_crank.cuik").exists()
 
 
-def test_ctrl_c_stops_the_solver_and_keeps_the_boxes(stand_in, shared, tmp_path):
+def test_ctrl_c_stops_the_solver_and_keeps_the_boxes(stand_in, tmp_path):
     # mbslc in a process of its own, so that SIGINT is a real Ctrl-C for it
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     pidfile = tmp_path / "solver.pid"
     env = dict(os.environ, TMPDIR=str(tmp), FAKE_CUIK_DELAY="0.01", FAKE_CUIK_PIDFILE=str(pidfile),
-               FAKE_CUIK_REPLAY=str(shared / "cuik-solutions" / "three_r.sol"),
+               FAKE_CUIK_REPLAY=str(SOLUTIONS / "three_r.sol"),
                PYTHONPATH=str(ROOT))
     keep, csv, png = tmp_path / "kept", tmp_path / "b.csv", tmp_path / "b.png"
     proc = subprocess.Popen(

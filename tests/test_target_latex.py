@@ -21,7 +21,7 @@ from mbsl.passes import Options
 from mbsl.targets import TARGETS, TargetOptions, render
 from mbsl.targets.latex import MbslLatexPrinter, names_for, render_name, tex_text, width
 
-from conftest import EXAMPLE_NAMES, EXAMPLES, IN_CI, SHARED, compile_example, require
+from conftest import EXAMPLE_NAMES, EXAMPLES, IN_CI, compile_example, corpus_file
 from test_import_cuik import STANDALONE
 
 OVERFULL_HBOX_PT = 10.0
@@ -296,7 +296,7 @@ def test_pdflatex_examples(name, tmp_path):
 def test_pdflatex_corpus_imports(name, wrt, tmp_path):
     """The imported .cuik systems (long names, 17-digit constants, 150 variables) fit the
     page too: no overfull box beyond the limit."""
-    path = require(SHARED / "cuik-corpus" / name)
+    path = corpus_file(name)
     first = compile_file(str(path)).variables[0].name if wrt else None
     system = compile_file(str(path), Options(wrt=(first,) if wrt else None))
     compile_pdf(tmp_path, "corpus", latex_of(system, source=name))

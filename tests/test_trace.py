@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from conftest import EXAMPLES, GOLDEN, ROOT, SHARED, compile_example, require
+from conftest import EXAMPLES, GOLDEN, ROOT, SOLUTIONS, compile_example
 from mbsl.driver import compile_text
 from mbsl.passes import Options
 from mbsl.targets import render
@@ -434,7 +434,7 @@ def test_cli_trace_file_with_errors(mbslc, tmp_path):
 # ------------------------------------- a .cuik file that holds its rank conditions
 def _gough_plucker(x: float, y: float) -> float:
     """The classical test, independent of mbslc: the six leg lines of the Gough-Stewart
-    platform of spec/mbsl-mechanisms.md (orientation rot(x, 40 deg), z = 1) as Pluecker
+    platform of docs/mechanisms.md (orientation rot(x, 40 deg), z = 1) as Pluecker
     vectors [d, b x d]; their normalized determinant vanishes at a singularity."""
     deg = np.pi / 180
     base = [(np.cos(a), np.sin(a), 0.0) for a in
@@ -453,7 +453,7 @@ def test_trace_of_a_cuik_system_with_its_rank_conditions_is_one_curve(mbslc, tmp
     as it is (--wrt none). Its singular set in (x, y) is one nearly straight curve across
     the square, along which xi1 changes sign (xi1 is kept in [0, 1]: the curve goes on as
     -xi). It must be one component, the two pieces meeting exactly at xi1 = 0."""
-    path = require(SHARED / "cuik-solutions" / "gough_sec.cuik")
+    path = SOLUTIONS / "gough_sec.cuik"
     csv = tmp_path / "g.csv"
     code, out, err = mbslc("trace", str(path), "--wrt", "none", "--plot", "x,y", "--csv",
                            str(csv))
