@@ -2,7 +2,7 @@
 
 A third front end, for what the CUIK solver writes (``cuik NAME`` reads
 NAME.cuik and NAME.param and writes NAME.sol). The layout, as CuikSuite 3
-writes it (../shared/cuik-solutions/README.md):
+writes it (tests/cuik-solutions/README.md):
 
 - a header: ``Random seed: N``, ``% COMPILATION FLAGS:`` (``%   NAME: VALUE``),
   ``% PARAMETERS:`` (``   NAME = VALUE``, up to a blank line),
