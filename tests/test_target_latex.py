@@ -263,7 +263,8 @@ def _pdflatex():
     if exe is None:
         if IN_CI:
             pytest.fail("pdflatex is missing, and CI is set")
-        pytest.skip("pdflatex is not installed")
+        pytest.skip("pdflatex is not installed (on Debian: apt-get install texlive-latex-base "
+                    "texlive-latex-recommended)")
     return exe
 
 
