@@ -57,6 +57,14 @@ def test_example_compiles(block):
     page, line, text = block
     system = compile_text(text, f"{page}:{line}.mbs", frontend="mbs")
     assert system.equations, f"{page}:{line}: no equations"
+    # an example of the reference says nothing wrong: no warning, and where it has rank
+    # conditions they are not degenerate (a 5-DOF arm asked for the axis its last joint
+    # turns about held everywhere)
+    assert not system.warnings, [w.message for w in system.warnings]
+    if system.rank is not None:
+        from mbsl.report import degeneracy_report
+        numeric, warnings = degeneracy_report(system)
+        assert not warnings, (page, line, [w.message for w in warnings])
 
 
 @pytest.mark.parametrize("block", blocks("mbs-error"), ids=_id)
