@@ -11,7 +11,7 @@ from .ir import System
 from .passes import PIPELINE, Options, run_pipeline
 
 #: The input formats: ``--from`` names, and the file extensions that choose them.
-FRONTENDS = ("mbs", "cuik", "urdf")
+FRONTENDS = ("mbs", "cuik", "urdf", "world")
 
 
 def frontend_for(path: str, frontend: Optional[str] = None) -> str:
@@ -27,6 +27,8 @@ def frontend_for(path: str, frontend: Optional[str] = None) -> str:
         return "cuik"
     if lower.endswith((".urdf", ".xacro")):
         return "urdf"
+    if lower.endswith(".world"):
+        return "world"
     return "mbs"
 
 
@@ -47,6 +49,9 @@ def read_source(path: str, frontend: Optional[str] = None) -> str:
         from .frontend import urdf
         urdf.check_not_xacro(path)
         urdf.check_size(path)  # before reading: a huge file is refused in bounded time
+    if frontend_for(path, frontend) == "world":
+        from .frontend import world
+        world.check_size(path)
     data = read_bytes(path)
     if frontend_for(path, frontend) == "cuik":
         from .frontend import cuik
@@ -65,12 +70,16 @@ def compile_text(text: str, file: str = "<input>", options: Options = Options(),
     kind = frontend_for(file, frontend)
     if (base is not None or tip is not None) and kind != "urdf":
         raise MbslError("--base and --tip choose the chain of a URDF robot; this is "
-                        + ("a CUIK system" if kind == "cuik" else "an MBSL file"), file=file)
+                        + {"cuik": "a CUIK system", "world": "a CuikSuite .world file"}.get(
+                            kind, "an MBSL file"), file=file)
     if kind == "urdf":
         return compile_urdf(text, file, options, base, tip, on_import)
+    if kind == "world":
+        return compile_world(text, file, options, on_import)
     if kind == "cuik":
         from .frontend import cuik
         system = cuik.load(text, file, options.wrt)
+        system = _cuik_roles(system, options, file)
         if options.sections:
             system = _cuik_sections(system, options.sections)
         for _name, fn, enabled in PIPELINE:
@@ -78,6 +87,25 @@ def compile_text(text: str, file: str = "<input>", options: Options = Options(),
                 system = fn(system)
         return system
     return run_pipeline(append_sections(parse(text, file), options.sections), options)
+
+
+def _cuik_roles(system: System, options: Options, file: str) -> System:
+    """--output/--input on a .cuik system: its variables, by name (CUIK has no roles)."""
+    if not options.outputs and not options.inputs:
+        return system
+    names = {v.name for v in system.variables}
+    found = {}
+    for role, given in (("output", options.outputs), ("input", options.inputs)):
+        for n in given:
+            if n not in names:
+                import difflib
+                close = difflib.get_close_matches(n, sorted(names), n=1)
+                raise MbslError(f"--{role} names '{n}', which is not a variable of the CUIK "
+                                "system" + (f"; did you mean '{close[0]}'?" if close else ""),
+                                file=file)
+        found[role] = tuple(dict.fromkeys(given))
+    return system.replace(outputs=system.outputs + found.get("output", ()),
+                          inputs=system.inputs + found.get("input", ()))
 
 
 def _cuik_sections(system: System, texts) -> System:
@@ -111,6 +139,24 @@ def compile_urdf(text: str, file: str, options: Options = Options(),
         d = urdf.relocate(err.diagnostic, imported, mbs_file)
         raise MbslError(d.message, d.span, d.notes, d.file) from None
     warnings = tuple(urdf.relocate(w, imported, mbs_file) for w in system.warnings)
+    return system.replace(warnings=imported.notes + warnings, file=file)
+
+
+def compile_world(text: str, file: str, options: Options = Options(),
+                  on_import=None) -> System:
+    """A CuikSuite .world file through its MBSL text (as compile_urdf)."""
+    from .frontend import world
+    imported = world.import_text(text, file)
+    mbs_file = imported_name(file)
+    if on_import is not None:
+        on_import(imported, mbs_file)
+    try:
+        system = run_pipeline(append_sections(parse(imported.text, mbs_file),
+                                              options.sections), options)
+    except MbslError as err:
+        d = world.relocate(err.diagnostic, imported, mbs_file)
+        raise MbslError(d.message, d.span, d.notes, d.file) from None
+    warnings = tuple(world.relocate(w, imported, mbs_file) for w in system.warnings)
     return system.replace(warnings=imported.notes + warnings, file=file)
 
 

@@ -1,0 +1,1210 @@
+"""The CuikSuite front end: a ``.world`` file -> a readable MBSL mechanism text.
+
+As for URDF (frontend/urdf.py), the text takes the ordinary MBSL path, every
+statement carries a comment naming its ``.world`` line, and diagnostics of
+the text are relocated into the ``.world`` file.
+
+The language is CuikSuite's (src/CuikWorld/readworld.l and readworld.y):
+keywords are case-insensitive, comments are ``%``, ``#``, ``//`` to the end
+of the line and ``/* ... */``; ``[CONSTANTS]`` are ``NAME := EXPR`` (its
+operators, with its precedences: unary minus binds tighter than ``^``, which
+is left-associative, and comparisons are 1 or 0); ``[LINKS]`` a list of
+links, the first of which is the ground (CuikSuite's link 0); ``[JOINTS]``.
+
+Semantics (src/CuikWorld/joint.c, GenerateJointEquations and
+GenerateJointRangeEquations): each link L has a frame, a rotation R_L.
+
+- ``revolute: A p0 p1 B p2 p3``: A's point p0 and B's p2 coincide, and the
+  axes n0 = (p1 - p0)/|..| on A and n1 = (p3 - p2)/|..| on B agree,
+  R_A·n0 = R_B·n1. ``range [lo, hi] r0 r1`` (``+(v)`` is relative to p0,
+  resp. p2; else a point, the vector from p0, resp. p2): θ, the angle from
+  R_A·r0 to R_B·r1 about R_A·n0, lies in [lo, hi] (CuikSuite centres the
+  range and bounds the cosine of θ - centre: the same set modulo 2π).
+- ``prismatic: A p0 p1 B p2 p3 range [lo, hi]``: R_A = R_B and B's p2 is at
+  A's p0 + d·n0, d in [lo, hi].
+- ``spherical: A p0 B p2``: the points coincide.
+- ``universal: A p0 p1 B p2 p3``: the points coincide and R_A·n0 ⟂ R_B·n1.
+- ``fix: A B T``: R_B = R_A·rot(T), B's origin = A's origin + R_A·trans(T),
+  T a product of Tx, Ty, Tz, Txyz, Rx, Ry, Rz, Tr(...) and Id (left to right).
+- ``sph_sph NAME: A p0 B p2 length L``: a bar of length L (MBSL ``rod``).
+- ``sph_prs_sph NAME: A p0 B p2 range [lo, hi]``: a leg whose length is in
+  [lo, hi] (MBSL ``leg`` and ``limit``).
+
+MBSL wants bodies whose frames coincide when a revolute or universal joint's
+angles are zero, its axis the same vector in both bodies' frames (R₁ᵀR₂ =
+Rot(a, J)), and prismatic joints between equally oriented frames. So each
+MBSL body's frame is its link's frame times a constant rotation C (C = I
+where the file's frames already agree, which is the common case): the
+ground's is the identity and, along a spanning tree of the joints from the
+ground, each child's is the smallest turn that lines its joint's axis up
+with its parent's. A joint closing a loop whose axes do not agree in those
+frames is a located error. Links joined by ``fix`` are one body (the
+child's points mapped through T); every such link's origin is also a point
+named after it, so ``--wrt end_effector.x`` works for a link folded into
+another.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from typing import Optional
+
+from ..errors import Diagnostic, MbslError, Note, Span
+from .urdf import (IDENTITY, _apply, _matmul, _note, _transpose, _Names, _axis_rotation,
+                   _cross, num, vec)
+
+MAX_BYTES = 16 * 1024 * 1024
+
+SECTIONS = ("CONSTANTS", "LINKS", "JOINTS", "OBSTACLES", "COLLISIONS", "INCLUDE", "EQUATIONS")
+
+KEYWORDS = frozenset("""
+PI EXP SIN COS TAN COT ACOS ASIN ATAN ATAN2 SQRT ABS PARAMETER PRINT BODY GRANULARITY HIDDEN
+DECORATION FIX ID TX TY TZ TXYZ RX RY RZ TR MASS INERTIAL FRAME INERTIA MATRIX VELOCITY
+ACCELERATION TORQUE FORCE EFFORT COST FRICTION DAMPING PRISMATIC REVOLUTE CREVOLUTE SPHERICAL
+UNIVERSAL SPH_SPH SPH_PRS_SPH SPRING XYSPRING C_CABLE C_SPRING C_LEG REST STIFFNESS IN_PATCH
+LENGTH RADIUS BOX PRISM SPHERE SOLID ELLIPSOID CYLINDER ROD_X ROD_Y ROD_Z CYLINDER_X CYLINDER_Y
+CYLINDER_Z LINE SEGMENTS COLOR RED GREEN BLUE WHITE BLACK GREY YELLOW CYAN PURPLE RANGE
+REFERENCE CHECK ALL CONNECTED SELFCOLLISIONS AVOID LIMITS EQFILE""".split())
+COLORS = frozenset("RED GREEN BLUE WHITE BLACK GREY YELLOW CYAN PURPLE".split())
+SHAPES = frozenset("BODY BOX PRISM SPHERE CYLINDER LINE SEGMENTS".split())
+JOINTS = frozenset("FIX PRISMATIC REVOLUTE CREVOLUTE SPHERICAL UNIVERSAL SPH_SPH SPH_PRS_SPH "
+                   "SPRING XYSPRING IN_PATCH C_CABLE C_SPRING C_LEG".split())
+FUNCTIONS = {"SIN": math.sin, "COS": math.cos, "TAN": math.tan,
+             "COT": lambda x: 1 / math.tan(x), "ASIN": math.asin, "ACOS": math.acos,
+             "ATAN": math.atan, "EXP": math.exp, "SQRT": math.sqrt, "ABS": abs}
+TOL = 1e-9  # CuikSuite's ZERO-like tolerance for axes and orthogonality
+
+
+# ------------------------------------------------------------------ lexer
+
+@dataclass
+class Token:
+    kind: str   # "num", "id", "str", "kw", "sec", "op", "eof"
+    text: str   # the keyword upper-cased, the section's name, the operator, the literal
+    line: int
+    column: int
+    length: int
+    value: float = 0.0
+
+    def span(self, file: str) -> Span:
+        return Span(file, self.line, self.column, self.line, self.column + max(self.length, 1))
+
+
+_TOKEN = re.compile(r"""
+   (?P<ws>[ \t\r\f\v]+)
+ | (?P<nl>\n)
+ | (?P<comment>%[^\n]*|\#[^\n]*|//[^\n]*)
+ | (?P<block>/\*)
+ | (?P<sec>\[[A-Za-z]+\])
+ | (?P<num>(?:\d+(?:\.\d+)?|\.\d+)(?:[Ee][+-]?\d+)?)
+ | (?P<str>"[^"]+")
+ | (?P<donot>(?i:DO[ \t]+NOT)(?![A-Za-z0-9_]))
+ | (?P<id>[A-Za-z][A-Za-z0-9_]*(?:::[A-Za-z][A-Za-z0-9_]*)*)
+ | (?P<op>:=|==|!=|<=|>=|\^-1|[-+*/^(),:;\[\]?<>=])
+""", re.X)
+
+
+def lex(text: str, file: str) -> list:
+    tokens = []
+    line, start, i = 1, 0, 0
+    while i < len(text):
+        m = _TOKEN.match(text, i)
+        col = i - start + 1
+        if m is None:
+            raise MbslError(f"unexpected character {text[i]!r}", Span.point(file, line, col))
+        kind = m.lastgroup
+        s = m.group()
+        if kind == "nl":
+            line, start = line + 1, m.end()
+        elif kind == "block":
+            end = text.find("*/", m.end())
+            if end < 0:
+                raise MbslError("a comment '/*' that is never closed",
+                                Span(file, line, col, line, col + 2))
+            body = text[i:end + 2]
+            n = body.count("\n")
+            if n:
+                line += n
+                start = i + body.rfind("\n") + 1
+            i = end + 2
+            continue
+        elif kind in ("ws", "comment"):
+            pass
+        elif kind == "sec":
+            name = s[1:-1].upper()
+            if name not in SECTIONS:
+                raise MbslError(f"unknown section {s}; CuikSuite's sections are "
+                                + ", ".join(f"[{x}]" for x in SECTIONS),
+                                Span(file, line, col, line, col + len(s)))
+            tokens.append(Token("sec", name, line, col, len(s)))
+        elif kind == "num":
+            tokens.append(Token("num", s, line, col, len(s), float(s)))
+        elif kind == "str":
+            tokens.append(Token("str", s[1:-1], line, col, len(s)))
+        elif kind == "donot":
+            tokens.append(Token("kw", "DONOT", line, col, len(s)))
+        elif kind == "id":
+            if s.upper() in KEYWORDS:
+                tokens.append(Token("kw", s.upper(), line, col, len(s)))
+            else:
+                tokens.append(Token("id", s, line, col, len(s)))
+        else:
+            tokens.append(Token("op", s, line, col, len(s)))
+        i = m.end()
+    tokens.append(Token("eof", "end of file", line, i - start + 1, 1))
+    return tokens
+
+
+# ------------------------------------------------------------------ the file
+
+@dataclass
+class Link:
+    name: str
+    token: Token
+    shapes: list = field(default_factory=list)  # (kind, token, radius, p, q)
+
+
+@dataclass
+class Joint:
+    kind: str                 # lower case, as CuikSuite's keyword
+    token: Token              # the keyword
+    end: Token                # the last token of the statement
+    links: tuple              # (link name, token) x 2
+    points: list              # as in CuikSuite: p0, p1 on the first, p2, p3 on the second
+    name: Optional[str] = None
+    range: Optional[tuple] = None        # (lo, hi) and its tokens
+    range_token: Optional[Token] = None
+    refs: Optional[list] = None          # reference vectors (relative to p0, p2)
+    ranges2: Optional[tuple] = None      # universal: the second range
+    transform: Optional[tuple] = None    # fix: (R, t)
+    length: Optional[float] = None
+    extra: list = field(default_factory=list)  # (construct, token) we cannot express
+
+
+@dataclass
+class World:
+    constants: dict
+    links: list
+    joints: list
+    ignored: list  # (what, token)
+    notes: list    # (message, token)
+
+
+class _Parser:
+    def __init__(self, text: str, file: str):
+        self.file = file
+        self.toks = lex(text, file)
+        self.i = 0
+        self.constants: dict[str, float] = {}
+        self.links: list[Link] = []
+        self.joints: list[Joint] = []
+        self.ignored: list = []
+        self.notes: list = []
+        self.last: Optional[Token] = None
+
+    # tokens
+    @property
+    def tok(self) -> Token:
+        return self.toks[self.i]
+
+    def peek(self, k: int = 1) -> Token:
+        return self.toks[min(self.i + k, len(self.toks) - 1)]
+
+    def next(self) -> Token:
+        t = self.toks[self.i]
+        self.last = t
+        if t.kind != "eof":
+            self.i += 1
+        return t
+
+    def span(self, t: Token) -> Span:
+        return t.span(self.file)
+
+    def error(self, message: str, t: Optional[Token] = None, notes=()) -> MbslError:
+        return MbslError(message, self.span(t or self.tok), notes)
+
+    def is_op(self, s: str) -> bool:
+        return self.tok.kind == "op" and self.tok.text == s
+
+    def is_kw(self, *names) -> bool:
+        return self.tok.kind == "kw" and self.tok.text in names
+
+    def expect_op(self, s: str, what: str = "") -> Token:
+        if not self.is_op(s):
+            raise self.error(f"expected '{s}'{' ' + what if what else ''}, found "
+                             + self.describe(self.tok))
+        return self.next()
+
+    def expect_kw(self, name: str, what: str = "") -> Token:
+        if not self.is_kw(name):
+            raise self.error(f"expected '{name.lower()}'{' ' + what if what else ''}, found "
+                             + self.describe(self.tok))
+        return self.next()
+
+    @staticmethod
+    def describe(t: Token) -> str:
+        if t.kind == "eof":
+            return "the end of the file"
+        if t.kind == "sec":
+            return f"section [{t.text}]"
+        if t.kind == "kw":
+            return f"'{t.text.lower()}'"
+        return f"'{t.text}'"
+
+    def ident(self, what: str) -> Token:
+        if self.tok.kind != "id":
+            extra = " (a keyword of CuikSuite)" if self.tok.kind == "kw" else ""
+            raise self.error(f"expected {what}, found {self.describe(self.tok)}{extra}")
+        return self.next()
+
+    # expressions (readworld.y: comparisons < + - < * / < ^ < unary)
+    def expr(self, level: int = 0) -> float:
+        ops = ({"==", "!=", "<=", ">=", "<", ">"}, {"+", "-"}, {"*", "/"}, {"^"})
+        if level == 4:
+            return self.unary()
+        left = self.expr(level + 1)
+        while self.tok.kind == "op" and self.tok.text in ops[level]:
+            op = self.next()
+            right = self.expr(level + 1)
+            left = self.apply(op, left, right)
+        return left
+
+    def apply(self, op: Token, a: float, b: float) -> float:
+        try:
+            return {"==": lambda: float(a == b), "!=": lambda: float(a != b),
+                    "<=": lambda: float(a <= b), ">=": lambda: float(a >= b),
+                    "<": lambda: float(a < b), ">": lambda: float(a > b),
+                    "+": lambda: a + b, "-": lambda: a - b, "*": lambda: a * b,
+                    "/": lambda: a / b, "^": lambda: float(a ** b)}[op.text]()
+        except (ZeroDivisionError, OverflowError, TypeError) as exc:
+            raise self.error(f"cannot evaluate '{op.text}' of {num(a)} and {num(b)} "
+                             f"({type(exc).__name__})", op) from None
+
+    def unary(self) -> float:
+        if self.is_op("+"):
+            self.next()
+            return self.unary()
+        if self.is_op("-"):
+            self.next()
+            return -self.unary()
+        return self.atom()
+
+    def atom(self) -> float:
+        t = self.tok
+        if t.kind == "num":
+            self.next()
+            return t.value
+        if self.is_op("("):
+            self.next()
+            v = self.expr()
+            if self.is_op("?"):
+                self.next()
+                a = self.expr()
+                self.expect_op(":", "in '(c ? a : b)'")
+                b = self.expr()
+                v = a if v != 0 else b
+            self.expect_op(")")
+            return v
+        if t.kind == "kw" and t.text == "PI":
+            self.next()
+            return math.pi
+        if t.kind == "kw" and (t.text in FUNCTIONS or t.text == "ATAN2"):
+            self.next()
+            self.expect_op("(", f"after {t.text.lower()}")
+            a = self.expr()
+            args = [a]
+            if t.text == "ATAN2":
+                self.expect_op(",", "between atan2's arguments")
+                args.append(self.expr())
+            self.expect_op(")")
+            try:
+                return math.atan2(*args) if t.text == "ATAN2" else float(FUNCTIONS[t.text](a))
+            except (ValueError, ZeroDivisionError, OverflowError):
+                raise self.error(f"{t.text.lower()}({', '.join(num(x) for x in args)}) is not "
+                                 "defined", t) from None
+        if t.kind == "kw" and t.text == "PARAMETER":
+            raise self.error("parameter(...) reads CuikSuite's .param file, which mbslc does "
+                             "not: write its value as a constant", t)
+        if t.kind == "id":
+            self.next()
+            if t.text not in self.constants:
+                raise self.error(f"undefined constant '{t.text}'", t)
+            return self.constants[t.text]
+        raise self.error(f"expected an expression, found {self.describe(t)}")
+
+    # the file
+    def parse(self) -> World:
+        while self.tok.kind != "eof":
+            t = self.tok
+            if t.kind != "sec":
+                raise self.error(f"expected a section such as [LINKS], found "
+                                 f"{self.describe(t)}")
+            self.next()
+            if t.text == "CONSTANTS":
+                self.constant_list()
+            elif t.text == "LINKS":
+                self.link_list()
+            elif t.text == "JOINTS":
+                self.joint_list()
+            elif t.text in ("OBSTACLES", "COLLISIONS"):
+                self.ignored.append((f"[{t.text}]", t))
+                while self.tok.kind not in ("sec", "eof"):
+                    self.next()
+            elif t.text == "INCLUDE":
+                raise self.error("[INCLUDE] (links and joints read from other .world files, "
+                                 "their names prefixed) is not supported yet: write the "
+                                 "included mechanism into this file", t)
+            else:
+                raise self.error("[EQUATIONS] (extra equations from a .cuik file) has no MBSL "
+                                 "counterpart in a mechanism: write them as 'eq' statements "
+                                 "in an imported .mbs", t)
+        return World(self.constants, self.links, self.joints, self.ignored, self.notes)
+
+    def constant_list(self):
+        while self.tok.kind != "sec" and self.tok.kind != "eof":
+            if self.is_kw("PRINT"):
+                self.next()
+                self.ident("a constant's name after 'print'")
+                continue
+            name = self.ident("a constant's name (NAME := EXPR)")
+            self.expect_op(":=", f"after constant '{name.text}'")
+            if name.text in self.constants:
+                raise self.error(f"duplicated constant '{name.text}'", name)
+            self.constants[name.text] = self.expr()
+
+    def link_list(self):
+        names = {l.name for l in self.links}
+        while self.tok.kind == "id":
+            name = self.next()
+            if name.text in self.constants:
+                raise self.error(f"link '{name.text}' has the name of a constant", name)
+            if name.text in names:
+                raise self.error(f"duplicated link '{name.text}'", name)
+            names.add(name.text)
+            link = Link(name.text, name)
+            self.links.append(link)
+            if self.is_op(":") or self.is_op("-"):
+                self.next()
+                self.opt_color()
+                if not self.is_kw(*SHAPES):
+                    raise self.error(f"expected a shape (body, box, sphere, cylinder, ...) for "
+                                     f"link '{name.text}', found {self.describe(self.tok)}")
+                while self.is_kw(*SHAPES):
+                    self.shape(link)
+                self.link_dynamics()
+        if self.tok.kind not in ("sec", "eof"):
+            raise self.error(f"expected a link's name, found {self.describe(self.tok)}")
+
+    def opt_color(self) -> bool:
+        if not (self.is_kw("COLOR", *COLORS) or
+                (self.tok.kind == "num" and self.peek().kind == "op"
+                 and self.peek().text == "*")):
+            return False
+        self.color()
+        while self.is_op("+"):
+            self.next()
+            self.color()
+        return True
+
+    def color(self):
+        if self.is_kw("COLOR"):
+            self.next()
+            self.point3()
+        elif self.is_kw(*COLORS):
+            self.next()
+        elif self.tok.kind == "num":
+            self.next()
+            self.expect_op("*")
+            self.color()
+        else:
+            raise self.error(f"expected a colour, found {self.describe(self.tok)}")
+
+    def point3(self) -> list:
+        self.expect_op("(", "to open a point (x, y, z)")
+        p = [self.expr()]
+        self.expect_op(",", "in a point (x, y, z)")
+        p.append(self.expr())
+        self.expect_op(",", "in a point (x, y, z)")
+        p.append(self.expr())
+        self.expect_op(")", "to close a point (x, y, z)")
+        return p
+
+    def shape_tail(self, granularity=True):
+        self.opt_color()
+        if granularity and self.is_kw("GRANULARITY"):
+            self.next()
+            if self.tok.kind != "num":
+                raise self.error("expected an integer after 'granularity'")
+            self.next()
+        if self.is_kw("HIDDEN", "DECORATION"):
+            self.next()
+
+    def shape(self, link: Link):
+        t = self.next()
+        kind = t.text
+        if kind == "BODY":
+            if self.tok.kind != "str":
+                raise self.error("expected a file name in quotes after 'body'")
+            self.next()
+            link.shapes.append(("mesh", t, None, None, None))
+            self.shape_tail()
+        elif kind == "BOX":
+            p = self.point3()
+            q = self.pointp(p)
+            link.shapes.append(("box", t, None, p, q))
+            self.shape_tail(granularity=False)
+        elif kind == "PRISM":
+            self.point3(), self.point3(), self.point3()
+            self.expr()
+            link.shapes.append(("prism", t, None, None, None))
+            self.shape_tail(granularity=False)
+        elif kind == "SPHERE":
+            r = self.expr()
+            p = self.point3()
+            link.shapes.append(("sphere", t, r, p, None))
+            self.shape_tail()
+        elif kind == "CYLINDER":
+            r = self.expr()
+            p = self.point3()
+            q = self.pointp(p)
+            link.shapes.append(("cylinder", t, r, p, q))
+            self.shape_tail()
+        elif kind == "LINE":
+            p = self.point3()
+            q = self.pointp(p)
+            link.shapes.append(("line", t, None, p, q))
+            self.shape_tail(granularity=False)
+        else:  # SEGMENTS
+            self.expect_op("(")
+            while True:
+                self.expr(), self.expect_op(","), self.expr(), self.expect_op(","), self.expr()
+                if not self.is_op(";"):
+                    break
+                self.next()
+            self.expect_op(")")
+            link.shapes.append(("segments", t, None, None, None))
+            self.opt_color()
+
+    def pointp(self, previous) -> list:
+        if self.is_op("+") and self.peek().kind == "op" and self.peek().text == "(":
+            self.next()
+            d = self.point3()
+            return [a + b for a, b in zip(previous, d)]
+        return self.point3()
+
+    def link_dynamics(self):
+        if self.is_kw("MASS"):
+            self.next()
+            self.expr()
+        if self.is_kw("INERTIA"):
+            self.next()
+            self.expect_kw("MATRIX")
+            if self.is_kw("ROD_X", "ROD_Y", "ROD_Z", "SPHERE"):
+                self.next()
+                self.expr()
+            elif self.is_kw("CYLINDER_X", "CYLINDER_Y", "CYLINDER_Z", "BOX", "ELLIPSOID"):
+                box = self.tok.text in ("BOX", "ELLIPSOID")
+                self.next()
+                self.expr(), self.expect_op(","), self.expr()
+                if box or True:
+                    self.expect_op(",")
+                    self.expr()
+            elif self.is_kw("SOLID"):
+                self.next()
+                if self.is_kw("SPHERE"):
+                    self.next()
+                    self.expr()
+                else:
+                    if not self.is_kw("CYLINDER_X", "CYLINDER_Y", "CYLINDER_Z"):
+                        raise self.error("expected cylinder_x/y/z or sphere after 'solid'")
+                    self.next()
+                    self.expr(), self.expect_op(","), self.expr()
+            else:
+                self.expr()
+                for _ in range(5):
+                    self.expect_op(",", "in an inertia matrix (six entries)")
+                    self.expr()
+        if self.is_kw("INERTIAL"):
+            self.next()
+            self.expect_kw("FRAME")
+            self.transforms()
+
+    def transforms(self):
+        """A product of transforms, left to right: (R, t) of the 4x4 product."""
+        r, t = [row[:] for row in IDENTITY], [0.0, 0.0, 0.0]
+        while True:
+            tk = self.tok
+            if tk.kind != "kw" or tk.text not in ("ID", "TX", "TY", "TZ", "TXYZ", "RX", "RY",
+                                                  "RZ", "TR"):
+                raise self.error("expected a transform (Id, Tx, Ty, Tz, Txyz, Rx, Ry, Rz, Tr), "
+                                 f"found {self.describe(tk)}")
+            self.next()
+            m, d = [row[:] for row in IDENTITY], [0.0, 0.0, 0.0]
+            if tk.text != "ID":
+                self.expect_op("(", f"after {tk.text.capitalize()}")
+                if tk.text == "TR":
+                    rows = []
+                    for i in range(3):
+                        row = [self.expr()]
+                        for _ in range(3):
+                            self.expect_op(",")
+                            row.append(self.expr())
+                        rows.append(row)
+                        if i < 2:
+                            self.expect_op(";", "between the rows of Tr(...)")
+                    m = [row[:3] for row in rows]
+                    d = [row[3] for row in rows]
+                    self.expect_op(")")
+                    if self.is_op("^-1"):
+                        self.next()
+                        m = _transpose(m)
+                        d = [-x for x in _apply(m, d)]
+                elif tk.text == "TXYZ":
+                    d = [self.expr()]
+                    self.expect_op(",")
+                    d.append(self.expr())
+                    self.expect_op(",")
+                    d.append(self.expr())
+                    self.expect_op(")")
+                else:
+                    a = self.expr()
+                    self.expect_op(")")
+                    if tk.text[0] == "T":
+                        d["XYZ".index(tk.text[1])] = a
+                    else:
+                        axis = [0.0, 0.0, 0.0]
+                        axis["XYZ".index(tk.text[1])] = 1.0
+                        m = _axis_rotation(axis, a)
+            t = [x + y for x, y in zip(t, _apply(r, d))]
+            r = _matmul(r, m)
+            if not self.is_op("*"):
+                return r, t
+            self.next()
+
+    # joints
+    def joint_list(self):
+        while self.is_kw(*JOINTS):
+            self.joint()
+        if self.tok.kind not in ("sec", "eof"):
+            raise self.error("expected a joint (revolute, prismatic, spherical, universal, "
+                             f"fix, sph_sph, sph_prs_sph, in_patch, ...), found "
+                             f"{self.describe(self.tok)}")
+
+    def link_ref(self, what: str) -> tuple:
+        t = self.tok
+        if t.kind != "id":
+            raise self.error(f"expected a link's name ({what}), found {self.describe(t)}")
+        self.next()
+        if t.text not in {l.name for l in self.links}:
+            import difflib
+            close = difflib.get_close_matches(t.text, [l.name for l in self.links], n=1)
+            raise self.error(f"unknown link '{t.text}'" + (f"; did you mean '{close[0]}'?"
+                                                            if close else ""), t)
+        return (t.text, t)
+
+    def jpoint(self, joint_kw: Token) -> list:
+        if self.tok.kind == "num":
+            raise self.error("a point given as a vertex number of the link's mesh: the meshes "
+                             "are not read; write its coordinates (x, y, z)", self.tok)
+        return self.point3()
+
+    def rpointp(self, base) -> list:
+        """A reference vector: '+(v)' or a point, relative to base."""
+        if self.is_op("+"):
+            self.next()
+            return self.point3()
+        p = self.point3()
+        return [a - b for a, b in zip(p, base)]
+
+    def range_(self) -> tuple:
+        t = self.expect_op("[", "to open a range [lo, hi]")
+        lo = self.expr()
+        self.expect_op(",", "in a range [lo, hi]")
+        hi = self.expr()
+        self.expect_op("]", "to close a range [lo, hi]")
+        if lo > hi:
+            raise self.error(f"empty range [{num(lo)}, {num(hi)}]", t)
+        return (lo, hi), t
+
+    def avoid_limits(self, j: Joint):
+        if self.is_kw("AVOID"):
+            t = self.next()
+            self.expect_kw("LIMITS")
+            if not (self.tok.kind in ("kw", "sec", "eof") or self.tok.kind == "id"):
+                self.expr()
+            self.notes.append(("'avoid limits' (a cost for CuikSuite's planners) is ignored",
+                               t))
+
+    def dynamics(self):
+        for kws in (("VELOCITY",), ("ACCELERATION",), ("EFFORT", "TORQUE", "FORCE"),
+                    ("COST",), ("FRICTION",), ("DAMPING",)):
+            if self.is_kw(*kws):
+                self.next()
+                self.expr()
+
+    def joint(self):
+        kw = self.next()
+        kind = kw.text.lower()
+        if kind in ("spring", "xyspring", "c_cable", "c_spring", "c_leg"):
+            raise self.error(f"'{kind}' (a tensegrity element: a force, not a kinematic "
+                             "constraint) has no MBSL counterpart", kw)
+        if kind == "crevolute":
+            raise self.error("'crevolute' (a revolute joint whose angle is coupled to the "
+                             "previous revolute joint's) is not supported: the coupling of two "
+                             "angles needs both a cos and a sin relation (dependent rows)", kw)
+        name = None
+        if kind in ("sph_sph", "sph_prs_sph"):
+            name = self.ident(f"the name of the {kind} joint")
+        self.expect_op(":", f"after '{kind}'")
+        j = Joint(kind, kw, kw, (), [], name=name.text if name else None)
+        self.joints.append(j)
+        if kind == "fix":
+            a = self.link_ref("the first of a fix joint")
+            b = self.link_ref("the second of a fix joint")
+            j.links = (a, b)
+            j.transform = self.transforms()
+        elif kind in ("revolute", "prismatic", "universal"):
+            a = self.link_ref(f"the first of a {kind} joint")
+            p0 = self.jpoint(kw)
+            p1 = self.pointp(p0)
+            b = self.link_ref(f"the second of a {kind} joint")
+            p2 = self.jpoint(kw)
+            p3 = self.pointp(p2)
+            j.links, j.points = (a, b), [p0, p1, p2, p3]
+            if kind == "prismatic":
+                self.expect_kw("RANGE", "(a prismatic joint needs its range)")
+                j.range, j.range_token = self.range_()
+                self.avoid_limits(j)
+            elif kind == "revolute":
+                if self.is_kw("RANGE"):
+                    self.next()
+                    j.range, j.range_token = self.range_()
+                    if self.is_kw("REFERENCE"):
+                        self.next()
+                    j.refs = [self.rpointp(p0), self.rpointp(p2)]
+                    self.avoid_limits(j)
+                elif self.is_kw("REFERENCE"):
+                    self.next()
+                    j.refs = [self.rpointp(p0), self.rpointp(p2)]
+            else:
+                if self.is_kw("RANGE"):
+                    t = self.next()
+                    r1, _ = self.range_()
+                    s1 = self.rpointp(p0)
+                    r2, _ = self.range_()
+                    t2 = self.rpointp(p2)
+                    j.range, j.range_token, j.ranges2, j.refs = r1, t, r2, [s1, t2]
+                    self.avoid_limits(j)
+                elif self.is_kw("REFERENCE"):
+                    self.next()
+                    j.refs = [self.rpointp(p0), self.rpointp(p2)]
+        elif kind == "spherical":
+            a = self.link_ref("the first of a spherical joint")
+            p0 = self.jpoint(kw)
+            b = self.link_ref("the second of a spherical joint")
+            p2 = self.jpoint(kw)
+            j.links, j.points = (a, b), [p0, None, p2, None]
+            if self.is_kw("RANGE"):
+                t = self.next()
+                self.expect_op("[")
+                self.expr()
+                self.expect_op("]")
+                self.rpointp(p0), self.rpointp(p2)
+                self.avoid_limits(j)
+                j.extra.append(("the range of a spherical joint (a cone: MBSL limits no "
+                                "spherical joint)", t))
+        elif kind in ("sph_sph", "sph_prs_sph"):
+            a = self.link_ref(f"the first of a {kind} joint")
+            p0 = self.jpoint(kw)
+            b = self.link_ref(f"the second of a {kind} joint")
+            p2 = self.jpoint(kw)
+            j.links, j.points = (a, b), [p0, None, p2, None]
+            if kind == "sph_sph":
+                self.expect_kw("LENGTH", f"(the length of {name.text})")
+                lt = self.last
+                j.length = self.expr()
+                if not j.length > 0:
+                    raise self.error(f"the length of '{name.text}' must be positive, got "
+                                     f"{num(j.length)}", lt)
+            else:
+                self.expect_kw("RANGE", f"(the range of {name.text}'s length)")
+                j.range, j.range_token = self.range_()
+            self.expect_kw("RADIUS")
+            self.expr()
+            self.shape_tail()
+            if kind == "sph_sph":
+                self.link_dynamics()
+        elif kind == "in_patch":
+            a = self.link_ref("the first of an in_patch joint")
+            p0 = self.jpoint(kw)
+            p1 = self.pointp(p0)
+            b = self.link_ref("the patch's link")
+            pts = [self.jpoint(kw) for _ in range(4)]
+            j.links, j.points = (a, b), [p0, p1] + pts
+            self.avoid_limits(j)
+        self.dynamics()
+        j.end = self.last
+
+
+def parse_world(text: str, file: str) -> World:
+    return _Parser(text, file).parse()
+
+
+# ------------------------------------------------------------------ geometry
+
+def _norm(v) -> float:
+    return math.sqrt(sum(x * x for x in v))
+
+
+def _unit(v):
+    n = _norm(v)
+    return [x / n for x in v]
+
+
+def _dot(p, q) -> float:
+    return sum(a * b for a, b in zip(p, q))
+
+
+def _clean(v):
+    """Round-off noise of a computed unit vector or matrix entry (1e-15) snapped to 0, ±1."""
+    out = []
+    for x in v:
+        for target in (0.0, 1.0, -1.0):
+            if abs(x - target) <= 1e-14:
+                x = target
+        out.append(x + 0.0)
+    return out
+
+
+def _turn(x, y):
+    """The smallest rotation S with S·x = y (unit vectors)."""
+    c = _dot(x, y)
+    if c > 1 - 1e-15:
+        return [row[:] for row in IDENTITY]
+    if c < -1 + 1e-15:
+        # half a turn about any axis perpendicular to x
+        k = min(range(3), key=lambda i: abs(x[i]))
+        e = [0.0, 0.0, 0.0]
+        e[k] = 1.0
+        a = _unit(_cross(x, e))
+        return _axis_rotation(a, math.pi)
+    a = _unit(_cross(x, y))
+    return _axis_rotation(a, math.atan2(_norm(_cross(x, y)), c))
+
+
+def _is_identity(m) -> bool:
+    return all(abs(m[i][k] - (1.0 if i == k else 0.0)) <= 1e-15 for i in range(3)
+               for k in range(3))
+
+
+# ------------------------------------------------------------------ the import
+
+@dataclass
+class Imported:
+    """The MBSL text of a .world file (see urdf.Imported)."""
+
+    text: str
+    robot: str
+    notes: tuple
+    line_spans: dict
+    robot_span: Span
+    # for tests and draw: link -> (MBSL body, M, t): the link's frame = body frame · M,
+    # its origin = body origin + body frame · t
+    placement: dict = field(default_factory=dict)
+    ground: str = ""
+    mbsl_names: dict = field(default_factory=dict)  # link -> MBSL body or point name
+
+
+def check_size(path: str) -> None:
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        return
+    if size > MAX_BYTES:
+        raise MbslError(f"the file is {size} bytes; .world files over {MAX_BYTES // 2 ** 20} "
+                        "MiB are refused", file=path)
+
+
+def import_text(text: str, file: str, roles: Optional[dict] = None) -> Imported:
+    """The MBSL mechanism of a .world file. roles: {"output": [...], "input": [...],
+    "wrt": [...]} quantities (command line) written into the text."""
+    world = parse_world(text, file)
+    return _Writer(world, file, roles or {}).write()
+
+
+class _Writer:
+    def __init__(self, world: World, file: str, roles: dict):
+        self.w = world
+        self.file = file
+        self.roles = roles
+        self.lines: list[str] = []
+        self.spans: dict[int, Span] = {}
+        self.notes: list[Diagnostic] = []
+
+    def span(self, t: Token, end: Optional[Token] = None) -> Span:
+        s = t.span(self.file)
+        if end is not None and end.line == t.line:
+            s = s.to(end.span(self.file))
+        return s
+
+    def error(self, message: str, t: Token, notes=()) -> MbslError:
+        return MbslError(message, self.span(t), notes)
+
+    def emit(self, text: str, t: Optional[Token] = None, comment: str = "",
+             end: Optional[Token] = None) -> None:
+        if t is not None:
+            comment = f"line {t.line}" + (f": {comment}" if comment else "")
+            self.spans[len(self.lines) + 1] = self.span(t, end)
+        self.lines.append(text + (f"  # {comment}" if comment and text else
+                                  f"# {comment}" if comment else ""))
+
+    def write(self) -> Imported:
+        w = self.w
+        if not w.links:
+            raise MbslError("no [LINKS]: a mechanism needs links (the first is the ground)",
+                            file=self.file)
+        for j in w.joints:
+            if j.kind == "in_patch":
+                raise self.error("'in_patch' (a point of one link on a ruled surface of "
+                                 "another, with patch coordinates as variables) has no MBSL "
+                                 "counterpart", j.token)
+            for what, t in j.extra:
+                raise self.error(f"{what} cannot be expressed", t)
+        ground = w.links[0].name
+        names = _Names()
+        by_name = {l.name: l for l in w.links}
+        # fix joints fold links into bodies: placement[link] = (root link, R, t)
+        placement = {l.name: (l.name, [r[:] for r in IDENTITY], [0.0, 0.0, 0.0])
+                     for l in w.links}
+        parent = {l.name: l.name for l in w.links}
+
+        def root(n):
+            while parent[n] != n:
+                n = parent[n]
+            return n
+
+        fixes = [j for j in w.joints if j.kind == "fix"]
+        pending = list(fixes)
+        redundant = []
+        # breadth first from the ground, so that a link fixed to the ground joins it
+        progress = True
+        while pending and progress:
+            progress = False
+            for j in list(pending):
+                (a, _), (b, _) = j.links
+                ra, rb = root(a), root(b)
+                r, t = j.transform
+                if ra == rb:
+                    # both on one body already: consistent or an error
+                    _, ma, ta = placement[a]
+                    _, mb, tb = placement[b]
+                    want_m = _matmul(ma, r)
+                    want_t = [x + y for x, y in zip(ta, _apply(ma, t))]
+                    if max(abs(want_m[i][k] - mb[i][k]) for i in range(3) for k in range(3)) \
+                            > TOL or max(abs(x - y) for x, y in zip(want_t, tb)) > TOL:
+                        raise self.error(f"fix joint between '{a}' and '{b}' contradicts the "
+                                         "other fix joints that already hold them together",
+                                         j.token)
+                    redundant.append(j)
+                    pending.remove(j)
+                    progress = True
+                    continue
+                # attach the side that is not the ground's body under the other
+                if rb == root(ground) or (ra != root(ground) and False):
+                    child_root, child_link, par_link = ra, a, b
+                    inv = True
+                else:
+                    child_root, child_link, par_link = rb, b, a
+                    inv = False
+                _, mp, tp = placement[par_link]
+                if not inv:
+                    m_child = _matmul(mp, r)  # child link's frame in the root's
+                    t_child = [x + y for x, y in zip(tp, _apply(mp, t))]
+                else:
+                    rt = _transpose(r)
+                    m_child = _matmul(mp, rt)
+                    t_child = [x + y for x, y in zip(tp, _apply(m_child, [-v for v in t]))]
+                # re-express every link of child_root's group
+                _, m_old, t_old = placement[child_link]
+                # link frame in new root = m_child; in old root = m_old
+                # so old root frame in new root: G = m_child·m_oldᵀ, origin g
+                g = _matmul(m_child, _transpose(m_old))
+                g_t = [x - y for x, y in zip(t_child, _apply(g, t_old))]
+                new_root = root(par_link)
+                for n in w.links:
+                    if root(n.name) == child_root:
+                        _, m, tt = placement[n.name]
+                        placement[n.name] = (new_root, _matmul(g, m),
+                                             [x + y for x, y in zip(g_t, _apply(g, tt))])
+                parent[child_root] = new_root
+                pending.remove(j)
+                progress = True
+        bodies = {}  # root link -> MBSL body name
+        gr = root(ground)
+        # the MBSL names
+        link_names = {}
+        for l in w.links:
+            if root(l.name) == gr and l.name == ground:
+                continue
+            if root(l.name) == l.name:
+                bodies[l.name] = names.take(l.name, "body", "link")
+        for l in w.links:
+            if root(l.name) != l.name or l.name == ground:
+                link_names[l.name] = names.take(l.name, "point", "link") \
+                    if l.name != ground else "ground"
+            else:
+                link_names[l.name] = bodies[l.name]
+        if gr != ground:  # pragma: no cover - the ground's group roots at the ground
+            raise AssertionError(gr)
+        body_of = {l.name: ("ground" if root(l.name) == gr else bodies[root(l.name)])
+                   for l in w.links}
+        # frames: C per body (its frame = root link's frame · C); M_link = Cᵀ·R_link
+        kin = [j for j in w.joints if j.kind != "fix"]
+        joint_names = {}
+        k = 0
+        for j in kin:
+            k += 1
+            base = j.name if j.name else f"j{k}"
+            joint_names[id(j)] = names.take(base, "joint", "joint")
+        c_of = {"ground": [r[:] for r in IDENTITY]}
+        order = {"prismatic": 0, "revolute": 1, "universal": 2, "spherical": 3}
+
+        def m_of(link):
+            _, r, _ = placement[link]
+            return _matmul(_transpose(c_of[body_of[link]]), r)
+
+        def axis_in(link, n):
+            return _clean(_apply(m_of(link), n))
+
+        tree = set()
+        while True:
+            cand = [j for j in kin if j.kind in order
+                    and (body_of[j.links[0][0]] in c_of) != (body_of[j.links[1][0]] in c_of)]
+            if not cand:
+                break
+            j = min(cand, key=lambda j: (order[j.kind], kin.index(j)))
+            tree.add(id(j))
+            (a, _), (b, _) = j.links
+            known, new = (a, b) if body_of[a] in c_of else (b, a)
+            first = known == a
+            _, r_new, _ = placement[new]
+            if j.kind == "spherical":
+                c = [r[:] for r in IDENTITY]
+            elif j.kind == "prismatic":
+                c = _matmul(r_new, _transpose(m_of(known)))
+            else:
+                n_known = _unit(_vsub(j.points[1], j.points[0]) if first
+                                else _vsub(j.points[3], j.points[2]))
+                n_new = _unit(_vsub(j.points[3], j.points[2]) if first
+                              else _vsub(j.points[1], j.points[0]))
+                x = _apply(r_new, n_new)
+                y = _apply(m_of(known), n_known)
+                if j.kind == "revolute":
+                    s = _turn(_unit(x), _unit(y))
+                elif abs(_dot(x, y)) <= TOL:
+                    s = [r[:] for r in IDENTITY]
+                else:
+                    # universal: turn the new link's axis onto the reference of zero angle
+                    # (perpendicular to the known's), or any perpendicular
+                    z = _cross(y, x)
+                    target = _unit(_cross(z, y)) if _norm(z) > TOL else \
+                        _unit(_cross(y, [1.0, 0.0, 0.0] if abs(y[0]) < 0.9 else
+                                     [0.0, 1.0, 0.0]))
+                    s = _turn(_unit(x), target)
+                c = _transpose(s)
+            c_of[body_of[new]] = [[v for v in row] for row in c]
+        # bodies not reached by a joint of the tree: their own frames (floating)
+        for l in w.links:
+            c_of.setdefault(body_of[l.name], [r[:] for r in IDENTITY])
+        self.body_of, self.m_of, self.placement = body_of, m_of, placement
+        # ---- text
+        mech = re.sub(r"[^A-Za-z0-9_]", "_", os.path.splitext(os.path.basename(self.file))[0])
+        if not mech or not mech[0].isalpha() or mech in names.reserved:
+            mech = "world_" + mech
+        self.emit(f"# Imported by mbslc from {os.path.basename(self.file)} (CuikSuite): "
+                  f"link '{ground}', the first of [LINKS], is the ground.")
+        self.emit("# Each body's frame is its link's frame times a constant rotation C (given")
+        self.emit("# below where it is not the identity), so that joint axes agree in both")
+        self.emit("# bodies' frames; links joined by 'fix' are one body.")
+        self.emit(f"mechanism {mech}")
+        self.emit("spatial")
+        joined = set()
+        for j in w.joints:
+            for (n, _) in j.links:
+                joined.add(n)
+        shapes_skipped = []
+        for l in w.links:
+            if l.name == ground:
+                self.emit("", l.token, f"link '{ground}': the ground")
+                continue
+            if root(l.name) == l.name:
+                c = c_of[body_of[l.name]]
+                self.emit(f"body {bodies[l.name]}", l.token,
+                          "" if _is_identity(c) else f"C = {_mat(c)}")
+            for kind, t, *_ in l.shapes:
+                if kind not in ("sphere", "cylinder"):
+                    shapes_skipped.append((kind, t))
+        for l in w.links:
+            if root(l.name) != l.name or l.name == ground:
+                if l.name == ground:
+                    continue
+                p = self.local(l.name, [0.0, 0.0, 0.0])
+                fix = next(j for j in w.joints if j.kind == "fix" and l.name in
+                           (j.links[0][0], j.links[1][0]))
+                self.emit(f"point {link_names[l.name]} = {body_of[l.name]}{vec(p)}", l.token,
+                          f"link '{l.name}' fixed to {body_of[l.name]} (line {fix.token.line}):"
+                          " its origin")
+        limits = []
+        for j in kin:
+            name = joint_names[id(j)]
+            (a, ta), (b, tb) = j.links
+            ba, bb = body_of[a], body_of[b]
+            if ba == bb:
+                raise self.error(f"{j.kind} joint between '{a}' and '{b}', which fix joints "
+                                 "already hold together", j.token)
+            ea = f"{ba}{vec(self.local(a, j.points[0]))}"
+            eb = f"{bb}{vec(self.local(b, j.points[2]))}"
+            desc = f"{j.kind} {a} -- {b}"
+            if j.kind in ("revolute", "universal"):
+                n0 = _unit(_vsub(j.points[1], j.points[0]))
+                n1 = _unit(_vsub(j.points[3], j.points[2]))
+                if min(_norm(_vsub(j.points[1], j.points[0])),
+                       _norm(_vsub(j.points[3], j.points[2]))) < TOL:
+                    raise self.error(f"{j.kind} joint with a null axis (its two points on a "
+                                     "link coincide)", j.token)
+                a0, a1 = axis_in(a, n0), axis_in(b, n1)
+            if j.kind == "revolute":
+                if max(abs(x - y) for x, y in zip(a0, a1)) > TOL:
+                    raise self.error(
+                        f"revolute joint between '{a}' and '{b}' closes a loop whose axis is "
+                        f"{vec(a0)} in {ba}'s frame but {vec(a1)} in {bb}'s (the frames the "
+                        "spanning tree gave them): MBSL needs the same axis in both; not "
+                        "supported yet", j.token)
+                self.emit(f"revolute {name}: {ea} -- {eb} axis {vec(a0)}", j.token, desc,
+                          j.end)
+                if j.range is not None:
+                    limits.append((j, name, self.revolute_limit(j, name, a0, a, b)))
+                elif j.refs is None or j.range is None:
+                    pass
+            elif j.kind == "prismatic":
+                ma, mb = m_of(a), m_of(b)
+                if max(abs(ma[i][k] - mb[i][k]) for i in range(3) for k in range(3)) > TOL:
+                    raise self.error(
+                        f"prismatic joint between '{a}' and '{b}' closes a loop between bodies "
+                        "whose frames (as the spanning tree gave them) are not parallel: "
+                        "not supported yet", j.token)
+                d = _vsub(j.points[1], j.points[0])
+                if _norm(d) < TOL:
+                    raise self.error("prismatic joint with a null axis", j.token)
+                along = _clean(_apply(ma, _unit(d)))
+                self.emit(f"prismatic {name}: {ea} -- {eb} along {vec(along)}", j.token, desc,
+                          j.end)
+                lo, hi = j.range
+                limits.append((j, name, f"limit {name} in [{num(lo)}, {num(hi)}]"))
+            elif j.kind == "spherical":
+                self.emit(f"spherical {name}: {ea} -- {eb}", j.token, desc, j.end)
+            elif j.kind == "universal":
+                if abs(_dot(a0, a1)) > TOL and id(j) not in tree:
+                    raise self.error(
+                        f"universal joint between '{a}' and '{b}' closes a loop whose axes are "
+                        f"not perpendicular in the bodies' frames: not supported yet", j.token)
+                self.emit(f"universal {name}: {ea} -- {eb} axes {vec(a0)}, {vec(a1)}", j.token,
+                          desc, j.end)
+                if j.range is not None:
+                    raise self.error("the range of a universal joint is not supported yet "
+                                     "(its two angles' references)", j.range_token)
+            elif j.kind == "sph_sph":
+                self.emit(f"rod {name}: {ea} -- {eb} length {num(j.length)}", j.token,
+                          f"sph_sph {j.name}", j.end)
+            elif j.kind == "sph_prs_sph":
+                self.emit(f"leg {name}: {ea} -- {eb}", j.token, f"sph_prs_sph {j.name}", j.end)
+                lo, hi = j.range
+                limits.append((j, name, f"limit {name} in [{num(lo)}, {num(hi)}]"))
+        for j, name, text in limits:
+            if text:
+                self.emit(text, j.range_token, f"the range of {name}")
+        for role in ("input", "output"):
+            if self.roles.get(role):
+                self.emit(f"{role} " + ", ".join(self.roles[role]), None,
+                          f"from the command line (--{role})")
+        if self.roles.get("wrt"):
+            self.emit("singular wrt " + ", ".join(self.roles["wrt"]), None,
+                      "from the command line (--wrt)")
+        # notes
+        span0 = Span.point(self.file, 1, 1)
+        for what, t in w.ignored:
+            self.notes.append(_note(f"{what} ignored (collision checking is not kinematics)",
+                                    self.span(t)))
+        for message, t in w.notes:
+            self.notes.append(_note(message, self.span(t)))
+        if shapes_skipped:
+            kinds = sorted({k for k, _ in shapes_skipped})
+            self.notes.append(_note("link geometry ignored: " + ", ".join(kinds)
+                                    + " (drawing only; meshes are not read)",
+                                    self.span(shapes_skipped[0][1])))
+        for j in redundant:
+            self.notes.append(_note("fix joint repeats what other fix joints say: ignored",
+                                    self.span(j.token)))
+        lonely = [l for l in w.links if l.name not in joined and l.name != ground]
+        if lonely:
+            self.notes.append(_note("links joined to nothing (free bodies): " + ", ".join(
+                f"'{l.name}'" for l in lonely), self.span(lonely[0].token)))
+        if names.renames:
+            self.notes.append(_note("renamed to valid MBSL names: " + ", ".join(
+                f"'{a}' -> '{b}'" for _, a, b in names.renames), span0))
+        robot_span = self.span(w.links[0].token)
+        return Imported("\n".join(self.lines) + "\n", mech, tuple(self.notes), self.spans,
+                        robot_span, {l.name: (body_of[l.name], m_of(l.name),
+                                              self.local(l.name, [0.0, 0.0, 0.0]))
+                                     for l in w.links},
+                        ground, link_names)
+
+    def local(self, link: str, p) -> list:
+        """A point of a link, in its MBSL body's frame: Cᵀ·(t + R·p)."""
+        _, r, t = self.placement[link]
+        c = self._c(link)
+        return _clean([x for x in _apply(_transpose(c), [a + b for a, b in
+                                                          zip(t, _apply(r, p))])])
+
+    def _c(self, link):
+        # C = R_root·M_rootᵀ... the body's C: M_link = Cᵀ R_link  =>  C = R_link·M_linkᵀ
+        _, r, _ = self.placement[link]
+        return _matmul(r, _transpose(self.m_of(link)))
+
+    def revolute_limit(self, j: Joint, name: str, axis, a: str, b: str) -> str:
+        lo, hi = j.range
+        if hi - lo >= 2 * math.pi - 1e-12:
+            self.notes.append(_note(f"no limit for '{name}': its range [{num(lo)}, {num(hi)}] "
+                                    "spans a full turn", self.span(j.range_token)))
+            return ""
+        r0 = _apply(self.m_of(a), _unit(j.refs[0]))
+        r1 = _apply(self.m_of(b), _unit(j.refs[1]))
+        for r, t in ((r0, a), (r1, b)):
+            if abs(_dot(r, axis)) > 1e-6:
+                raise self.error(f"the reference vector on '{t}' is not perpendicular to the "
+                                 "joint's axis (CuikSuite refuses it too)", j.range_token)
+        # θ (CuikSuite's) = J + φ, φ the angle from r0 to r1 about the axis at J = 0
+        phi = math.atan2(_dot(axis, _cross(r0, r1)), _dot(r0, r1))
+        if abs(phi) < 1e-15:
+            phi = 0.0
+        lo2, hi2 = lo - phi, hi - phi
+        centre = (lo2 + hi2) / 2
+        shift = 2 * math.pi * round(centre / (2 * math.pi))
+        lo2, hi2 = lo2 - shift, hi2 - shift
+        return f"limit {name} in [{num(lo2)}, {num(hi2)}]"
+
+
+def _vsub(p, q):
+    return [a - b for a, b in zip(p, q)]
+
+
+def _mat(a) -> str:
+    return "[" + ", ".join("[" + ", ".join(num(x) for x in _clean(row)) + "]" for row in a) + "]"
+
+
+def relocate(diag: Diagnostic, imported: Imported, mbs_file: str) -> Diagnostic:
+    from .urdf import relocate as urdf_relocate
+    return urdf_relocate(diag, imported, mbs_file)
