@@ -70,15 +70,18 @@ def _wrt_list(text: str) -> tuple[str, ...]:
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE",
                    help="the mechanism description (.mbs), a CUIK system (.cuik) to add "
-                        "singularity conditions to, or a robot's URDF file (.urdf)")
-    p.add_argument("--from", dest="frontend", choices=("mbs", "cuik", "urdf"), default=None,
+                        "singularity conditions to, a robot's URDF file (.urdf) or a CuikSuite "
+                        "mechanism (.world)")
+    p.add_argument("--from", dest="frontend", choices=("mbs", "cuik", "urdf", "world"),
+                   default=None,
                    help="input format (default: by extension, .cuik is cuik, .urdf urdf, "
-                        "anything else mbs)")
+                        ".world world, anything else mbs)")
     _chain_options(p)
     p.add_argument("--wrt", type=_wrt_list, metavar="NAMES",
                    help="variables of interest, comma-separated (angles stand for their cosine "
                         "and sine), or outputs, inputs, none; overrides the file's "
                         "'singular wrt'")
+    _role_options(p)
     p.add_argument("--simplify", action="store_true",
                    help="eliminate the variables a limit defines explicitly (l = m + h*s, and "
                         "the cosine of a limited angle); never a variable of interest")
@@ -88,6 +91,16 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "repeatable, several comma-separated equations allowed, as "
                         "--section 'P.z = 0.5' or --section 'B.orientation = rot(x, 40*deg)'; "
                         "for a .cuik file, over its variables and constants")
+
+
+def _role_options(p: argparse.ArgumentParser) -> None:
+    # plural: -o/--output already names the output file
+    p.add_argument("--outputs", dest="outputs", type=_wrt_list, metavar="QUANTITIES",
+                   default=(),
+                   help="outputs, comma-separated quantities (end_effector.x,end_effector.y), "
+                        "added to the file's as 'output ...' at its end would be")
+    p.add_argument("--inputs", dest="inputs", type=_wrt_list, metavar="QUANTITIES", default=(),
+                   help="inputs (actuated joints), comma-separated, added to the file's")
 
 
 def _chain_options(p: argparse.ArgumentParser) -> None:
@@ -116,11 +129,19 @@ def _check_chain_options(args, parser: argparse.ArgumentParser) -> None:
 def import_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="mbslc import",
-        description="Translate a robot's URDF file into an MBSL mechanism (the chain from "
-                    "--base to --tip), one statement per line, each with a comment naming "
-                    "its URDF element and line; the text compiles to the same system as the "
-                    "URDF file itself.")
-    p.add_argument("file", metavar="FILE.urdf", help="the robot's URDF file")
+        description="Translate a robot's URDF file (the chain from --base to --tip) or a "
+                    "CuikSuite .world file into an MBSL mechanism, one statement per line, "
+                    "each with a comment naming its URDF element or .world line; the text "
+                    "compiles to the same system as the file itself.")
+    p.add_argument("file", metavar="FILE", help="the robot's URDF file, or a .world file")
+    p.add_argument("--from", dest="frontend", choices=("urdf", "world"), default=None,
+                   help="input format (default: by extension)")
+    p.add_argument("--wrt", type=_wrt_list, metavar="QUANTITIES",
+                   help="written as 'singular wrt ...' (.world files)")
+    p.add_argument("--outputs", dest="outputs", type=_wrt_list, default=(),
+                   metavar="QUANTITIES", help="written as 'output ...' (.world files)")
+    p.add_argument("--inputs", dest="inputs", type=_wrt_list, default=(),
+                   metavar="QUANTITIES", help="written as 'input ...' (.world files)")
     p.add_argument("-o", "--output", metavar="FILE.mbs", default="-",
                    help="output file; '-' or absent: standard output. Written only when the "
                         "import succeeds")
@@ -132,8 +153,15 @@ def _run_import(args, reporter: "_Reporter") -> int:
     from .driver import frontend_for, read_source
     from .frontend import urdf
     from .frontend.mbs import parse
-    if frontend_for(args.file) in ("mbs", "cuik") and not args.file.lower().endswith(".xml"):
-        raise MbslError("mbslc import reads a robot's URDF file (.urdf)"
+    kind = args.frontend or frontend_for(args.file)
+    if kind == "world":
+        return _run_import_world(args, reporter)
+    if args.wrt or args.outputs or args.inputs:
+        raise MbslError("--wrt, --outputs and --input are written into the import of a .world "
+                        "file; a URDF import chooses its roles (give --wrt when compiling)",
+                        file=args.file)
+    if kind in ("mbs", "cuik") and not args.file.lower().endswith(".xml"):
+        raise MbslError("mbslc import reads a robot's URDF file (.urdf) or a CuikSuite .world file"
                         + ("; a CUIK system translates with --target mbs"
                            if frontend_for(args.file) == "cuik" else ""), file=args.file)
     if args.output != "-":
@@ -144,6 +172,40 @@ def _run_import(args, reporter: "_Reporter") -> int:
     text = read_source(args.file, "urdf")
     reporter.sources[args.file] = text
     imported = urdf.import_text(text, args.file, args.base, args.tip)
+    parse(imported.text, args.output if args.output != "-" else "<imported>")  # must parse
+    for n in imported.notes:
+        reporter.show(n)
+    if args.output == "-":
+        sys.stdout.write(imported.text)
+        sys.stdout.flush()
+        return 0
+    if not args.output.endswith(".mbs"):
+        reporter.show(warning(f"mbslc import writes MBSL text, but the output is named "
+                              f"'{args.output}'"))
+    try:
+        write_atomic(args.output, imported.text)
+    except OSError as exc:
+        raise MbslError(f"cannot write the output: {exc.strerror} ({exc.filename or ''})") from None
+    return 0
+
+
+def _run_import_world(args, reporter: "_Reporter") -> int:
+    from .driver import read_source
+    from .frontend import world
+    from .frontend.mbs import parse
+    if args.base is not None or args.tip is not None:
+        raise MbslError("--base and --tip choose the chain of a URDF robot; this is a CuikSuite "
+                        ".world file", file=args.file)
+    if args.output != "-":
+        if os.path.exists(args.output) and os.path.samefile(args.output, args.file):
+            raise MbslError(f"-o {args.output} is the input file: choose another name",
+                            file=args.file)
+        _check_writable(args.output)
+    text = read_source(args.file, "world")
+    reporter.sources[args.file] = text
+    roles = {"wrt": list(args.wrt or ()), "output": list(args.outputs),
+             "input": list(args.inputs)}
+    imported = world.import_text(text, args.file, roles)
     parse(imported.text, args.output if args.output != "-" else "<imported>")  # must parse
     for n in imported.notes:
         reporter.show(n)
@@ -743,7 +805,7 @@ class _Reporter:
         self.stream.write(render(diag, self.sources))
 
     def imported(self, imported, name: str) -> None:
-        from .frontend.urdf import relocate
+        from .frontend.urdf import relocate  # the .world front end relocates the same way
         self.sources[name] = imported.text
         self.relocate = lambda d: relocate(d, imported, name)
 
@@ -765,7 +827,9 @@ def _compile(args, reporter: _Reporter):
     from .frontend.mbs import section_file
     for index, section in enumerate(args.section, 1):  # errors point into the flag's text
         reporter.sources[section_file(index)] = section
-    options = Options(wrt=args.wrt, simplify=args.simplify, sections=tuple(args.section))
+    options = Options(wrt=args.wrt, simplify=args.simplify, sections=tuple(args.section),
+                      outputs=tuple(getattr(args, "outputs", ())),
+                      inputs=tuple(getattr(args, "inputs", ())))
     return compile_text(text, args.file, options, args.frontend, args.base, args.tip,
                         on_import=reporter.imported)
 

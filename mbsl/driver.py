@@ -56,6 +56,9 @@ def read_source(path: str, frontend: Optional[str] = None) -> str:
     if frontend_for(path, frontend) == "cuik":
         from .frontend import cuik
         return cuik.decode(path, data)
+    if frontend_for(path, frontend) == "world":
+        from .frontend import world
+        return world.decode(data)
     return decode(path, data)
 
 

@@ -818,6 +818,15 @@ class Imported:
     mbsl_names: dict = field(default_factory=dict)  # link -> MBSL body or point name
 
 
+def decode(data: bytes) -> str:
+    """The text of a .world file: UTF-8, else Latin-1 (CuikSuite's examples have accented
+    names in comments; its reader takes bytes)."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
 def check_size(path: str) -> None:
     try:
         size = os.stat(path).st_size

@@ -1,0 +1,255 @@
+"""The CuikSuite front end against CuikSuite's own equations.
+
+The .world files are CuikSuite's examples (GPLv3), read from the shared folder
+(../shared/cuik-world, or MBSL_CUIKSUITE naming a CuikSuite checkout whose
+examples/ holds them): never copied here. Beside each, NAME.links.cuik holds
+the kinematic equations CuikSuite's cuikequations wrote for it (LINKS
+representation: every link's frame axes u, v, the dummy w = u×v split in w and
+wp, positions where needed, joint auxiliaries as secondary variables).
+
+For each file, at assembled configurations of our imported mechanism, every
+link variable of CuikSuite's system is filled from our bodies' frames; the
+remaining (secondary) variables are solved for with the link variables held;
+then every equation of CuikSuite's holds to 1e-9 and every variable lies in
+its range (so a configuration inside our limits is inside CuikSuite's
+ranges), and the dimension of CuikSuite's solution set there (variables
+minus rank) equals the mobility ``check`` reports.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import SHARED, require
+from mbsl.driver import compile_text, read_source
+from mbsl.errors import MbslError
+from mbsl.frontend import cuik
+from mbsl.frontend.world import import_text
+from mbsl.numeric import NumericSystem, assembled_configurations, numeric_rank
+from mbsl.passes import Options
+
+NAMES = """DoubleButterfly__DoubleButterfly FiveBars__FiveBars FourBars__FourBars
+ParallelPlatform__Rotational Serial6R__Serial6R SingleJoint__in_patch SingleJoint__prismatic
+SingleJoint__revolute SingleJoint__sph_prs_sph SingleJoint__sph_sph SingleJoint__spherical
+SingleJoint__universal Trisector__Trisector UPU3__UPU3_Tsai WSSingularities__3R
+WSSingularities__PlanarParallel Welding__Welding0D Welding__Welding1D""".split()
+
+#: The files we refuse, with the construct the located error names and its line.
+REFUSED = {
+    "ParallelPlatform__Rotational": ("the range of a spherical joint", 63),
+    "Serial6R__Serial6R": ("closes a loop whose axis", 179),
+    "SingleJoint__in_patch": ("'in_patch'", 74),
+    "SingleJoint__spherical": ("the range of a spherical joint", 12),
+    "SingleJoint__universal": ("the range of a universal joint", 109),
+    "Trisector__Trisector": ("vertex number of the link's mesh", 76),
+    "UPU3__UPU3_Tsai": ("[EQUATIONS]", 194),
+}
+
+
+def world_file(name: str) -> Path:
+    """NAME.world from MBSL_CUIKSUITE's examples/ or the shared folder (skip, or fail in CI,
+    where neither has it)."""
+    checkout = os.environ.get("MBSL_CUIKSUITE")
+    if checkout:
+        folder, stem = name.split("__")
+        p = Path(checkout) / "examples" / folder / f"{stem}.world"
+        if p.exists():
+            return p
+    return require(SHARED / "cuik-world" / f"{name}.world")
+
+
+def links_cuik(name: str) -> Path:
+    return require(SHARED / "cuik-world" / f"{name}.links.cuik")
+
+
+def cuik_system(name: str):
+    text = links_cuik(name).read_text(encoding="utf-8")
+    # [SEARCH] MIN is CuikSuite's cost for its planners, not an equation
+    text = re.sub(r"\[SEARCH\].*?(?=\n\[|\Z)", "", text, flags=re.S)
+    return cuik.load(text, str(links_cuik(name)))
+
+
+def _frames(names, imported, x: np.ndarray) -> dict:
+    """link -> (R, origin) at the configuration x of our system, from the bodies' pose
+    variables (a body joined by prismatic joints shares its class's rotation names)."""
+    values = dict(zip(names, x))
+    rot_names = {}
+    for line in imported.text.splitlines():
+        m = re.match(r"prismatic \w+: (\w+)\(.*?-- (\w+)\(", line)
+        if m:
+            rot_names.setdefault(m.group(2), m.group(1))
+            rot_names.setdefault(m.group(1), m.group(2))
+    out = {}
+    poses = {}
+    for link, (body, m, t) in imported.placement.items():
+        if body == "ground":
+            r, o = np.eye(3), np.zeros(3)
+        else:
+            b = body
+            seen = set()
+            while f"{b}_ux" not in values and b in rot_names and b not in seen:
+                seen.add(b)
+                b = rot_names[b]
+            if b == "ground" or f"{b}_ux" not in values:
+                r = np.eye(3)
+            else:
+                r = np.array([[values[f"{b}_{a}{c}"] for a in "uvw"] for c in "xyz"])
+            o = np.array([values[f"{body}_{c}"] for c in "xyz"]) \
+                if f"{body}_x" in values else None
+        poses[body] = (r, o)
+    _fixed_origins(imported.text, poses, values)
+    for link, (body, m, t) in imported.placement.items():
+        r, o = poses[body]
+        out[link] = (r @ np.array(m), o + r @ np.array(t))
+    return out
+
+
+def _fixed_origins(text: str, poses: dict, values: dict) -> None:
+    """The origins that are constants of our system (not variables), from the joints whose
+    ends coincide: o_b = o_a + R_a·a - R_b·b, to a fixpoint."""
+    num = r"\(([^()]*)\)"
+    pairs = []
+    for line in text.splitlines():
+        m = re.match(rf"(?:revolute|spherical|universal) \w+: (\w+){num} -- (\w+){num}", line)
+        if m:
+            pairs.append((m.group(1), np.array([float(v) for v in m.group(2).split(",")]),
+                          m.group(3), np.array([float(v) for v in m.group(4).split(",")])))
+        m = re.match(rf"prismatic (\w+): (\w+){num} -- (\w+){num} along {num}", line)
+        if m and m.group(1) in values:
+            d = values[m.group(1)] * np.array([float(v) for v in m.group(6).split(",")])
+            pairs.append((m.group(2), np.array([float(v) for v in m.group(3).split(",")]) + d,
+                          m.group(4), np.array([float(v) for v in m.group(5).split(",")])))
+    changed = True
+    while changed:
+        changed = False
+        for a, pa, b, pb in pairs:
+            for (x, px), (y, py) in (((a, pa), (b, pb)), ((b, pb), (a, pa))):
+                if poses[x][1] is not None and poses[y][1] is None:
+                    rx, ox = poses[x]
+                    ry, _ = poses[y]
+                    poses[y] = (ry, ox + rx @ px - ry @ py)
+                    changed = True
+    missing = [b for b, (_, o) in poses.items() if o is None]
+    assert not missing, f"no joint fixes the origins of {missing}"
+
+
+def _fill(csys: NumericSystem, frames: dict) -> tuple[np.ndarray, list]:
+    """CuikSuite's link variables from our frames; the indices of the others."""
+    x = np.full(csys.n, np.nan)
+    for link, (r, o) in frames.items():
+        u, v = r[:, 0], r[:, 1]
+        w = {"x": (u[1] * v[2], u[2] * v[1]), "y": (u[2] * v[0], u[0] * v[2]),
+             "z": (u[0] * v[1], u[1] * v[0])}
+        for k, c in enumerate("xyz"):
+            for name, value in ((f"{link}_u_{c}", u[k]), (f"{link}_v_{c}", v[k]),
+                                (f"{link}_w_{c}", w[c][0]), (f"{link}_wp_{c}", w[c][1]),
+                                (f"{link}_r_{c}", o[k])):
+                if name in csys.names:
+                    x[csys.names.index(name)] = value
+    free = [i for i in range(csys.n) if np.isnan(x[i])]
+    return x, free
+
+
+def _solve_rest(csys: NumericSystem, x: np.ndarray, free: list, rng) -> np.ndarray:
+    """Gauss-Newton over the free variables, the link variables held."""
+    best = None
+    for attempt in range(20):
+        y = x.copy()
+        lo, hi = csys.lo[free], csys.hi[free]
+        y[free] = rng.uniform(np.maximum(lo, -2), np.minimum(hi, 2))
+        for _ in range(60):
+            f = csys.F(y)
+            if np.max(np.abs(f)) < 1e-13:
+                break
+            j = csys.J(y)[:, free]
+            step = np.linalg.lstsq(j, -f, rcond=None)[0]
+            y[free] += step
+        res = np.max(np.abs(csys.F(y)))
+        inside = np.all(y >= csys.lo - 1e-9) and np.all(y <= csys.hi + 1e-9)
+        if best is None or (inside, -res) > best[0]:
+            best = ((inside, -res), y)
+        if res < 1e-11 and inside:
+            break
+    return best[1]
+
+
+_CACHE: dict = {}
+
+
+def ours(name: str):
+    if name not in _CACHE:
+        path = world_file(name)
+        text = read_source(str(path))
+        imported = import_text(text, str(path))
+        bodies = sorted({b for b, _, _ in imported.placement.values() if b != "ground"})
+        roles: list = []
+        for b in bodies:  # a body's pose, or what of it varies
+            for cand in ([b], [f"{b}.orientation"], [f"{b}.x", f"{b}.y", f"{b}.z"], []):
+                try:
+                    compile_text(text, str(path), Options(outputs=tuple(roles + cand)))
+                except MbslError as err:
+                    message = err.diagnostic.message
+                    assert any(k in message for k in (
+                        "fixed to the ground", "not a variable", "already an output")), message
+                    continue
+                roles += cand
+                break
+        system = compile_text(text, str(path), Options(outputs=tuple(roles)))
+        _CACHE[name] = (imported, system)
+    return _CACHE[name]
+
+
+ACCEPTED = [n for n in NAMES if n not in REFUSED]
+
+
+@pytest.mark.parametrize("name", ACCEPTED)
+def test_cuiksuite_equations_hold_at_our_configurations(name):
+    imported, system = ours(name)
+    csys = NumericSystem.from_system(cuik_system(name))
+    num, configs = assembled_configurations(system, count=10)
+    assert len(configs) == 10, f"{name}: {len(configs)} assembled configurations"
+    rng = np.random.default_rng(7)
+    dims = set()
+    for q in configs:
+        x, free = _fill(csys, _frames(num.names, imported, q))
+        filled = [n for i, n in enumerate(csys.names) if i not in free]
+        assert any(n.endswith("_u_x") for n in filled), "no link variable was filled"
+        y = _solve_rest(csys, x, free, rng)
+        f = csys.F(y)
+        worst = int(np.argmax(np.abs(f)))
+        assert np.max(np.abs(f)) < 1e-9, (
+            f"{name}: CuikSuite's equation {worst} is {f[worst]:.3g} at our configuration")
+        assert np.all(y >= csys.lo - 1e-9) and np.all(y <= csys.hi + 1e-9), (
+            f"{name}: outside CuikSuite's ranges: " + ", ".join(
+                f"{csys.names[i]} = {y[i]:.6g} not in [{csys.lo[i]:.6g}, {csys.hi[i]:.6g}]"
+                for i in range(csys.n) if not csys.lo[i] - 1e-9 <= y[i] <= csys.hi[i] + 1e-9))
+        dims.add(csys.n - numeric_rank(csys.J(y)))
+    assert len(dims) == 1, f"{name}: CuikSuite's dimension varies: {dims}"
+    _CACHE[name + ":dim"] = dims.pop()
+
+
+@pytest.mark.parametrize("name", ACCEPTED)
+def test_check_mobility_is_cuiksuites_dimension(name, mbslc):
+    if name + ":dim" not in _CACHE:
+        test_cuiksuite_equations_hold_at_our_configurations(name)
+    code, out, err = mbslc("check", str(world_file(name)))
+    assert code == 0, err
+    m = re.search(r"mobility \(numerical\): (\d+)", out)
+    assert m, out
+    assert int(m.group(1)) == _CACHE[name + ":dim"], out
+
+
+@pytest.mark.parametrize("name", sorted(REFUSED))
+def test_refused_files_are_located_errors_naming_the_construct(name):
+    path = world_file(name)
+    construct, line = REFUSED[name]
+    with pytest.raises(MbslError) as info:
+        import_text(read_source(str(path)), str(path))
+    d = info.value.diagnostic
+    assert construct in d.message
+    assert d.span is not None and d.span.file == str(path) and d.span.line == line
