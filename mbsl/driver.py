@@ -148,8 +148,13 @@ def compile_urdf(text: str, file: str, options: Options = Options(),
 def compile_world(text: str, file: str, options: Options = Options(),
                   on_import=None) -> System:
     """A CuikSuite .world file through its MBSL text (as compile_urdf)."""
+    import re
     from .frontend import world
-    imported = world.import_text(text, file)
+    wanted = {re.split(r"[.]", q.strip())[0] for q in
+              tuple(options.wrt or ()) + tuple(options.outputs) + tuple(options.inputs)}
+    for section in options.sections:
+        wanted |= set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", section))
+    imported = world.import_text(text, file, wanted=wanted)
     mbs_file = imported_name(file)
     if on_import is not None:
         on_import(imported, mbs_file)

@@ -253,3 +253,65 @@ def test_refused_files_are_located_errors_naming_the_construct(name):
     d = info.value.diagnostic
     assert construct in d.message
     assert d.span is not None and d.span.file == str(path) and d.span.line == line
+
+
+def _plane_agreement(sol_path: Path, system, sol_xy, our_xy, n_seeds=200):
+    """Traced points of our system and CUIK's boxes, in the plane of the end effector:
+    (share of our points within a box's reach, share of boxes near one of our points)."""
+    from scipy.spatial import cKDTree
+    from mbsl.frontend.sol import read_file
+    from mbsl.trace import trace
+    sol = read_file(str(sol_path))[0]
+    lo, hi = sol.arrays()
+    ix = [sol.names.index(n) for n in sol_xy]
+    centres = (lo[:, ix] + hi[:, ix]) / 2
+    reach = float(np.max(hi[:, ix] - lo[:, ix]))
+    num = NumericSystem.from_system(system)
+    result = trace(num, n_seeds=n_seeds, step=0.05, seed=0)
+    pts = np.vstack(result.pieces)[:, [num.names.index(n) for n in our_xy]]
+    d_ours, _ = cKDTree(centres).query(pts)
+    d_boxes, _ = cKDTree(pts).query(centres)
+    return float(np.mean(d_ours <= reach)), float(np.mean(d_boxes <= reach + 0.05)), reach
+
+
+def test_3r_singular_set_is_cuiks(shared):
+    """WSSingularities/3R.world turns about -y, so its plane is x-z: the report's (x, y) are
+    end_effector's (x, z), and the real CUIK solver's boxes of three_r are the reference."""
+    path = world_file("WSSingularities__3R")
+    system = compile_text(read_source(str(path)), str(path),
+                          Options(wrt=("end_effector.x", "end_effector.z")))
+    assert system.wrt == ("end_effector_x", "end_effector_z")
+    ours_in, boxes_hit, reach = _plane_agreement(shared / "cuik-solutions" / "three_r.sol",
+                                                 system, ("x", "y"),
+                                                 ("end_effector_x", "end_effector_z"))
+    assert ours_in >= 0.99 and boxes_hit >= 0.97, (ours_in, boxes_hit, reach)
+
+
+def test_3r_wrong_plane_is_not_cuiks(shared):
+    """The comparison can fail: the report's (x, y) against end_effector's (x, y) (y = 0)."""
+    path = world_file("WSSingularities__3R")
+    system = compile_text(read_source(str(path)), str(path),
+                          Options(wrt=("end_effector.x", "end_effector.z"),
+                                  outputs=("end_effector.y",)))
+    ours_in, boxes_hit, _ = _plane_agreement(shared / "cuik-solutions" / "three_r.sol",
+                                             system, ("x", "y"),
+                                             ("end_effector_x", "end_effector_y"), n_seeds=60)
+    assert boxes_hit < 0.5
+
+
+def test_import_writes_the_roles(mbslc, tmp_path):
+    path = world_file("WSSingularities__3R")
+    out = tmp_path / "3r.mbs"
+    code, _, err = mbslc("import", str(path), "--wrt", "end_effector.x,end_effector.z",
+                         "--outputs", "end_effector", "--inputs", "j1,j2", "-o", str(out))
+    assert code == 0, err
+    text = out.read_text()
+    assert "point end_effector = link3(1, 0, 0)" in text
+    assert "\nsingular wrt end_effector.x, end_effector.z  # from the command line (--wrt)" \
+        in text
+    assert "\noutput end_effector  #" in text and "\ninput j1, j2  #" in text
+    assert "limit j1 in [-1.0471975511965976, 1.0471975511965976]  # line 37" in text
+    code, report, err = mbslc("check", str(out))
+    assert code == 0, err
+    assert "singular wrt (u): end_effector_x, end_effector_z" in report
+    assert "inputs:    c_j1, s_j1, c_j2, s_j2" in report

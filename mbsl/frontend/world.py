@@ -837,15 +837,22 @@ def check_size(path: str) -> None:
                         "MiB are refused", file=path)
 
 
-def import_text(text: str, file: str, roles: Optional[dict] = None) -> Imported:
+def import_text(text: str, file: str, roles: Optional[dict] = None,
+                wanted: Optional[set] = None) -> Imported:
     """The MBSL mechanism of a .world file. roles: {"output": [...], "input": [...],
-    "wrt": [...]} quantities (command line) written into the text."""
+    "wrt": [...]} quantities (command line) written into the text. A link folded into
+    another body by 'fix' becomes a point (its origin) where the roles or ``wanted`` (the
+    names the command line uses) name it: an unused point would be a warning."""
     world = parse_world(text, file)
-    return _Writer(world, file, roles or {}).write()
+    names = set(wanted or ())
+    for qs in (roles or {}).values():
+        names |= {re.split(r"[.,]", q.strip())[0] for q in qs}
+    return _Writer(world, file, roles or {}, names).write()
 
 
 class _Writer:
-    def __init__(self, world: World, file: str, roles: dict):
+    def __init__(self, world: World, file: str, roles: dict, wanted: set = frozenset()):
+        self.wanted = wanted
         self.w = world
         self.file = file
         self.roles = roles
@@ -1058,7 +1065,7 @@ class _Writer:
                     shapes_skipped.append((kind, t))
         for l in w.links:
             if root(l.name) != l.name or l.name == ground:
-                if l.name == ground:
+                if l.name == ground or not ({l.name, link_names[l.name]} & self.wanted):
                     continue
                 p = self.local(l.name, [0.0, 0.0, 0.0])
                 fix = next(j for j in w.joints if j.kind == "fix" and l.name in
