@@ -1223,4 +1223,7 @@ def _mat(a) -> str:
 
 def relocate(diag: Diagnostic, imported: Imported, mbs_file: str) -> Diagnostic:
     from .urdf import relocate as urdf_relocate
-    return urdf_relocate(diag, imported, mbs_file)
+    d = urdf_relocate(diag, imported, mbs_file)
+    if d.file == mbs_file:  # a diagnostic about the whole text: about the .world file
+        d = Diagnostic(d.severity, d.message, d.span, d.notes, imported.robot_span.file)
+    return d
