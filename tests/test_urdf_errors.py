@@ -297,7 +297,8 @@ def test_import_of_an_mbs_file(in_tmp, mbslc):
     (in_tmp / "m.mbs").write_text("var x in [0, 1]\n")
     code, _, err = mbslc("import", "m.mbs")
     assert code == 1
-    assert err == "m.mbs: error: mbslc import reads a robot's URDF file (.urdf)\n"
+    assert err == ("m.mbs: error: mbslc import reads a robot's URDF file (.urdf) or a "
+                   "CuikSuite .world file\n")
 
 
 def test_from_urdf_on_another_extension(in_tmp, mbslc):
