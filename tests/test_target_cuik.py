@@ -7,6 +7,7 @@ Every .cuik text these tests produce goes through the independent checker
 from __future__ import annotations
 
 import json
+import re
 import math
 import os
 import subprocess
@@ -543,3 +544,47 @@ def test_pass_and_checker_agree_on_the_single_monomial_rule():
         assert by_checker == by_pass, (expr, text)
         seen[by_pass] += 1
     assert seen[True] >= 10 and seen[False] >= 10
+
+
+def _terms(equation: str) -> list[str]:
+    """The signed terms of a cuik equation's left side (monomial form: no parentheses)."""
+    lhs = equation.split(" = ")[0] if " = " in equation else equation.split(" <= ")[0]
+    return [t for t in re.split(r" (?=[+-] )", lhs.strip())]
+
+
+def _term_key(term: str) -> tuple[tuple[str, ...], list[float]]:
+    factors = term.lstrip("+- ").split("*")
+    numbers, names = [], []
+    for f in factors:
+        try:
+            numbers.append(float(f))
+        except ValueError:
+            names.append(f)
+    return tuple(sorted(names)), numbers
+
+
+@pytest.mark.parametrize("name", EXAMPLE_NAMES + ["puma_arm_wrt_none"])
+def test_no_repeated_monomial_and_no_zero_coefficient(name):
+    """Terms of one monomial with one set of constants' names are one term, and a term
+    whose coefficient is zero is none (the rotary Delta printed '0*P_x*c_q1', '0.25*c^2 +
+    0*c^2' and '+ 0.25 + 0 + 0.04 + 0 - 0.2 + 0')."""
+    options = {"wrt": ("none",)} if name.endswith("_wrt_none") else {}
+    system = compile_example(name.replace("_wrt_none", ""), **options)
+    target = TARGETS["cuik"]
+    text = target.render(prepare(system, target), TargetOptions())
+    checked = 0
+    for line in text.splitlines():
+        if not line.rstrip().endswith(";") and ";" not in line:
+            continue
+        if ":=" in line or " : [" in line or line.startswith("%"):
+            continue
+        equation = line.split(";")[0]
+        seen = set()
+        for term in _terms(equation):
+            key, numbers = _term_key(term)
+            assert all(n != 0 for n in numbers) and term.strip() not in ("0", "+ 0", "- 0"), \
+                (name, term, equation)
+            assert key not in seen, (name, key, equation)
+            seen.add(key)
+        checked += 1
+    assert checked > 5

@@ -93,6 +93,18 @@ class CuikPrinter(StrPrinter):
             text.append(self.names.get(name, name) + (f"^{p}" if p > 1 else ""))
         return sign, text
 
+    def _named(self, coeff: sympy.Expr) -> bool:
+        """Whether a coefficient prints by name: a number times positive integer powers
+        of constants (see _coefficient)."""
+        for f in sympy.Mul.make_args(coeff):
+            base, exp = f.as_base_exp()
+            if f.is_number:
+                continue
+            if not (base.is_Symbol and base.name in self.constants and exp.is_Integer
+                    and exp > 0):
+                return False
+        return True
+
     def _item_index(self, item) -> int:
         """Position of a monomial item: a variable, or sin/cos/tan/exp of one just after it."""
         if item.is_Symbol:
@@ -153,8 +165,26 @@ class CuikPrinter(StrPrinter):
                 merged[key] = (merged[key][0] + number, monomial)
             else:
                 merged[key] = (number, monomial)
+        # a coefficient that is not a number times constants' names (cos(tb), sqrt(3)*r
+        # where r is written as a value, ...) is printed as its value: such terms of one
+        # monomial are one term, their values summed exactly, and a sum that is zero
+        # (0.25*c^2 + 0.75*c^2 - c^2, a cos(pi/2)) is no term at all
+        valued: dict = {}
+        for key, (number, monomial) in list(merged.items()):
+            coeff = number * key[1]
+            if self._named(coeff):
+                continue
+            del merged[key]
+            mkey = key[0]
+            total, parts, _ = valued.get(mkey, (sympy.Integer(0), sympy.Integer(0), monomial))
+            value = coeff.xreplace(self.values)
+            valued[mkey] = (total + value, parts + abs(value), monomial)
         split = [(self._term_key(monomial), number * key[1], monomial)
                  for key, (number, monomial) in merged.items() if self._is_nonzero(number)]
+        for total, parts, monomial in valued.values():
+            total = sympy.nsimplify(total) if total.is_Rational else total
+            if self._is_nonzero(total) and not _cancels(total, parts):
+                split.append((self._term_key(monomial), total, monomial))
         # by monomial; SymPy's sort key of the coefficient breaks ties (computed for those only)
         ties: dict = {}
         for term_key, _, _ in split:
@@ -178,6 +208,16 @@ class CuikPrinter(StrPrinter):
 
     def equation(self, expr: sympy.Expr, relation: str = "=") -> str:
         return " ".join(self.monomials(expr)) + f" {relation} 0;"
+
+
+def _cancels(total: sympy.Expr, parts: sympy.Expr) -> bool:
+    """A sum of values that is zero up to the 30-digit evaluation of its parts (terms that
+    cancel exactly, as sin(pi/3)^2 + cos(pi/3)^2 - 1)."""
+    if total.is_Rational:
+        return total == 0
+    t = abs(float(sympy.N(total, 30)))
+    p = float(sympy.N(parts, 30))
+    return t <= 1e-25 * max(p, 1e-300)
 
 
 #: Functions of a variable a CUIK equation may hold as items (spec cuik-format, Equations).
