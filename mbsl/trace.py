@@ -617,21 +617,16 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     dimension: Optional[int] = None
     span = np.where(num.hi > num.lo, num.hi - num.lo, 0.0)
     stages = _Stages(num)
-    for i in range(n_seeds):
-        x0 = num.lo + rng.random(num.n) * span
-        # the two-stage seed first (on the examples and robots it reaches the set 1.1 to
-        # 12 times as often as Newton from the random point, for less time); Newton from
-        # the point itself, and least_squares while fewer than 10 seeds have converged
-        # (with the two-stage seed: until one has, at 0.4 s a least_squares on 159
-        # variables)
-        x = stages.seed(x0)
-        few = len(converged) < (1 if stages.usable else 10)
-        if x is None and (not stages.usable or few):
-            x = project(num, x0, fallback=few, tr_solver="lsmr")
-        if bar:
-            bar.update(1)
-        if x is None:
-            continue
+    later: list[np.ndarray] = []  # the two-stage seeds
+    reached = 0  # random points from which some way reached the set
+    plain = [0, 0]  # projections of the random point itself: tries, successes
+    squares = [0, 0]  # of which by least_squares
+
+    def pays(record) -> bool:
+        return record[0] < 40 or record[1] * 20 >= record[0]
+
+    def consider(x: np.ndarray) -> None:
+        nonlocal dimension
         converged.append(x)
         d = local_dimension(num, x)
         dims[d] += 1
@@ -639,10 +634,8 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
             dimension = dims.most_common(1)[0][0]
         if d == 2:
             face_seeds.append(x)
-        if dimension != 1 or d != 1:
-            continue
-        if traced.near(x, step):
-            continue
+        if dimension != 1 or d != 1 or traced.near(x, step):
+            return
         queue = [x]
         while queue:  # the seed's curve, then the branches crossing it
             x = queue.pop()
@@ -660,6 +653,40 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
             for xe, te in ends:
                 queue.extend(z for z in end_seeds(num, xe, te, step)
                              if not traced.near(z, step))
+
+    for i in range(n_seeds):
+        x0 = num.lo + rng.random(num.n) * span
+        # Two ways from each random point, whose points differ. The projection of the
+        # point itself, as before the two-stage seed (Newton, and least_squares while
+        # fewer than 10 of its seeds have converged), its curves traced at once; and the
+        # two-stage seed (on the examples and robots it reaches the set 1.1 to 12 times
+        # as often, for less time), kept for after the last random point, so that the
+        # curves traced are at least those the first way finds (tracing is order-
+        # dependent: on the planar Stewart the seeds taken in one stream missed a
+        # curve). Each way while it pays: after 40 tries, at least 1 in 20 reaching the
+        # set (on the Panda's section Newton from the point never does, at 56 ms a try,
+        # and least_squares once in 60, at 0.4 s).
+        x = stages.seed(x0)
+        if x is not None:
+            later.append(x)
+        before = len(converged)
+        if pays(plain):
+            lsq = plain[1] + squares[1] < 10 and pays(squares)
+            y = project(num, x0, fallback=False)
+            plain[0] += 1
+            if y is None and lsq:
+                y = project(num, x0, fallback=True, tr_solver="lsmr")
+                squares[0] += 1
+                squares[1] += y is not None
+            elif y is not None:
+                plain[1] += 1
+            if y is not None:
+                consider(y)
+        reached += x is not None or len(converged) > before
+        if bar:
+            bar.update(1)
+    for x in later:
+        consider(x)
     if bar:
         bar.close()
     if dims:
@@ -685,7 +712,7 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
             labels = list(range(len(pieces))) if len(set(labels)) == len(pieces) else labels
     else:
         labels = components(num, pieces, 1.5 * step)
-    return TraceResult(num.names, pieces, labels, dimension, n_seeds, len(converged),
+    return TraceResult(num.names, pieces, labels, dimension, n_seeds, reached,
                        time.perf_counter() - start, stops, dims)
 
 
