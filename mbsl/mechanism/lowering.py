@@ -412,7 +412,20 @@ class Lowering:
             out.extend(self.bounds[name][:2])
         return out
 
+    def check_magnitude(self, name: str, iv: Interval, span) -> None:
+        """A derived range beyond MAX_RANGE (or overflowing to inf): the mechanism's
+        dimensions are too large to compute with, an error rather than an overflow."""
+        mag = max(abs(iv.lo), abs(iv.hi))
+        if not (math.isfinite(iv.lo) and math.isfinite(iv.hi)) or mag > MAX_RANGE:
+            size = "so large that it overflows" if not math.isfinite(mag) else \
+                f"about {mag:.1e} across"
+            raise MbslError(f"the range of '{name}' is too large: the mechanism's dimensions "
+                            f"make it {size}, and derived ranges must stay within "
+                            f"[-{MAX_RANGE:.0e}, {MAX_RANGE:.0e}] (a coordinate or length "
+                            "is too large; change the unit)", span)
+
     def add_var(self, name: str, iv: Interval, kind: str, origin: Origin, key: str = ""):
+        self.check_magnitude(name, iv, origin.span)
         if iv.lo > iv.hi + 1e-12:
             raise MbslError(f"the range of '{name}' is empty: its bound does not meet the "
                             f"range [{iv.lo:.6g}, {iv.hi:.6g}] the mechanism allows",
@@ -524,6 +537,7 @@ class Lowering:
                 if iv.lo > iv.hi:
                     raise MbslError(f"the bound on '{name}' does not meet the range the "
                                     "mechanism allows", self.bounds[name][2])
+                self.check_magnitude(v.name, iv, v.origin.span)
                 self.variables[k] = Variable(v.name, *_outward(iv.lo, iv.hi), v.kind, v.origin)
             self.quantities[name] = Quantity("coord", value, (value.name,))
             return
@@ -589,6 +603,11 @@ def _end_text(a) -> str:
 def _scale(k: Interval, f: float) -> Interval:
     a, b = k.lo * f, k.hi * f
     return Interval(min(a, b), max(a, b))
+
+
+#: The largest magnitude a derived range may reach: the bounds are squared and summed in
+#: the equations' numeric checks, which overflow a float near 1e154.
+MAX_RANGE = 1e100
 
 
 def _outward(lo: float, hi: float) -> tuple[sympy.Expr, sympy.Expr]:
