@@ -15,6 +15,7 @@ location), 2 for a usage error. The CLI catches :class:`MbslError` only.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import shutil
@@ -65,6 +66,36 @@ def _wrt_list(text: str) -> tuple[str, ...]:
     if not names:
         raise argparse.ArgumentTypeError("expected a comma-separated list of names, e.g. x,y")
     return names
+
+
+def _seed(text: str) -> int:
+    """--seed: an integer from 0 to 2**32 - 1 (numpy's random generators take no other)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got '{text}'") from None
+    if not 0 <= value < 2 ** 32:
+        raise argparse.ArgumentTypeError(f"the seed must be from 0 to {2 ** 32 - 1}, got {value}")
+    return value
+
+
+#: The options that name a file mbslc writes (-o, --csv) and the flag each is given as.
+_OUTPUT_OPTIONS = (("output", "-o"), ("csv", "--csv"))
+
+
+def _check_output_names(args, parser: argparse.ArgumentParser) -> None:
+    """An empty output name is a usage error (it named a temporary file in the message);
+    an output that is the input file is refused before anything is written."""
+    for attr, flag in _OUTPUT_OPTIONS:
+        value = getattr(args, attr, None)
+        if value is None:
+            continue
+        if value == "":
+            parser.error(f"{flag} needs a file name, got an empty one")
+        if value != "-" and os.path.exists(value) and os.path.exists(args.file) \
+                and os.path.samefile(value, args.file):
+            raise MbslError(f"{flag} {value} is the input file: choose another name "
+                            "(writing it would replace the source)", file=args.file)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -241,7 +272,7 @@ def trace_parser() -> argparse.ArgumentParser:
     p.add_argument("--step", type=float, default=0.05, metavar="H",
                    help="continuation step, arc length in the space of all variables, hence at "
                         "most H in any projection (default 0.05, CUIK's default SIGMA)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0): runs with "
+    p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0): runs with "
                    "the same seed give the same points")
     p.add_argument("--quiet", "-q", action="store_true",
                    help="no progress bar (the summary line is still printed)")
@@ -339,7 +370,13 @@ def _new_file_mode(path: str) -> int:
 
 
 def _write_bytes_atomic(path: str, data: bytes) -> None:
-    """Write data to path through a temporary file in its folder and a rename."""
+    """Write data to path through a temporary file in its folder and a rename; a path that
+    exists and is not a regular file (a FIFO, a device, /dev/stdout) is written in place:
+    renaming over it would replace it with a regular file."""
+    if os.path.exists(path) and not os.path.isfile(path) and not os.path.isdir(path):
+        with open(path, "wb") as f:
+            f.write(data)
+        return
     directory = os.path.dirname(os.path.abspath(path))
     mode = _new_file_mode(path)
     fd, tmp = tempfile.mkstemp(prefix=".mbslc-", dir=directory)
@@ -637,8 +674,8 @@ def _run_solve(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
     except solve.CuikNotFound as exc:
         parser.error(str(exc))
     fmt = _check_outputs(args)
-    if not args.sigma > 0:
-        raise MbslError(f"--sigma must be positive, got {args.sigma}")
+    if not (args.sigma > 0 and math.isfinite(args.sigma)):
+        raise MbslError(f"--sigma must be a positive finite number, got {args.sigma}")
     if args.keep is not None:
         if os.path.exists(args.keep) and not os.path.isdir(args.keep):
             raise MbslError(f"--keep {args.keep}: not a folder")
@@ -780,8 +817,8 @@ def _run_compile(args, reporter: _Reporter) -> int:
     if args.param and (args.target != "cuik" or not args.output.endswith(".cuik")):
         raise MbslError("--param needs --target cuik and -o NAME.cuik: CUIK reads NAME.param "
                         "beside NAME.cuik")
-    if not args.sigma > 0:
-        raise MbslError(f"--sigma must be positive, got {args.sigma}")
+    if not (args.sigma > 0 and math.isfinite(args.sigma)):
+        raise MbslError(f"--sigma must be a positive finite number, got {args.sigma}")
     system = _compile(args, reporter)
     for w in system.warnings:
         reporter.show(w)
@@ -848,7 +885,12 @@ def fmt_parser() -> argparse.ArgumentParser:
 
 def _run_fmt(argv: Sequence[str], reporter: _Reporter) -> int:
     from .editor.fmt import format_text
-    args = fmt_parser().parse_args(argv)
+    parser = fmt_parser()
+    args = parser.parse_args(argv)
+    for path in args.files:  # as every other command: a missing file is a usage error
+        if path != "-" and not os.path.isfile(path):
+            why = "no such file" if not os.path.exists(path) else "not a file"
+            parser.error(f"cannot read '{path}': {why}")
     status = 0
     for path in args.files:
         try:
@@ -941,6 +983,7 @@ def _main(argv: Optional[Sequence[str]] = None) -> int:
         parser.error(f"cannot read '{args.file}': {why}")
     _check_chain_options(args, parser)
     try:
+        _check_output_names(args, parser)
         if command == "import":
             return _run_import(args, reporter)
         if command == "check":

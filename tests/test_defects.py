@@ -215,7 +215,7 @@ def test_output_onto_a_fifo_is_written_in_place(mbslc, in_tmp):
 @pytest.mark.parametrize("value", ["inf", "nan", "-inf"])
 def test_sigma_must_be_finite(value, mbslc, in_tmp):
     Path("m.mbs").write_text(THREE_R)
-    code, out, err = mbslc("m.mbs", "--sigma", value, "-o", "m.cuik", "--param")
+    code, out, err = mbslc("m.mbs", f"--sigma={value}", "-o", "m.cuik", "--param")
     assert code == 1
     assert "--sigma must be a positive finite number" in err, err
     assert not Path("m.param").exists()

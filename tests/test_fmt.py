@@ -316,7 +316,8 @@ def test_fmt_syntax_error_leaves_the_file_untouched(mbslc, tmp_path, messy_copy)
 def test_fmt_usage(mbslc, messy_copy, tmp_path):
     assert mbslc("fmt", "--check", "-i", str(messy_copy))[0] == 2
     code, out, err = mbslc("fmt", str(tmp_path / "none.mbs"))
-    assert (code, out) == (1, "") and "none.mbs: error: no such file" in err
+    # a missing file is a usage error, as for every other command (issue 17)
+    assert (code, out) == (2, "") and "cannot read" in err and "none.mbs': no such file" in err
     cuik = tmp_path / "s.cuik"
     cuik.write_text("[SYSTEM VARS]\nx : [0, 1]\n", encoding="utf-8")
     assert mbslc("fmt", str(cuik))[0] == 1
