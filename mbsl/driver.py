@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Optional
 
 from .errors import MbslError
-from .frontend.mbs import append_sections, decode, parse, parse_sections
+from .frontend.mbs import append_sections, check_file_size, decode, parse, parse_sections
 from .ir import System
 from .passes import PIPELINE, Options, run_pipeline
 
@@ -47,6 +47,8 @@ def read_source(path: str, frontend: Optional[str] = None) -> str:
         from .frontend import urdf
         urdf.check_not_xacro(path)
         urdf.check_size(path)  # before reading: a huge file is refused in bounded time
+    else:
+        check_file_size(path)
     data = read_bytes(path)
     if frontend_for(path, frontend) == "cuik":
         from .frontend import cuik

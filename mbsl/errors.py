@@ -13,8 +13,34 @@ bug in the compiler and keeps its traceback.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Mapping, Optional, Sequence
+
+_LINE_END = re.compile(r"\r\n|\r|\n")
+
+
+def source_lines(text: str) -> list[str]:
+    """The lines of a source text as the compiler counts them: \\n, \\r\\n and a lone \\r end
+    a line (as in the Language Server Protocol); U+2028, \\x85, \\x0c and the other
+    characters str.splitlines() also splits at do not. A final line end starts no line."""
+    lines = _LINE_END.split(text)
+    if len(lines) > 1 and lines[-1] == "":
+        lines.pop()
+    return lines
+
+
+#: The longest word (a name, a number) a message shows whole, and the widest excerpt.
+MAX_WORD = 40
+MAX_EXCERPT = 120
+_LONG_WORD = re.compile(r"[^\s',;()\[\]]{%d,}" % (MAX_WORD + 1))
+
+
+def elide(message: str) -> str:
+    """A message with every word longer than MAX_WORD characters cut to its first ones and
+    its length (a 999-digit number, a 10 MB name)."""
+    return _LONG_WORD.sub(lambda m: f"{m.group(0)[:16]}... ({len(m.group(0))} characters)",
+                          message)
 
 
 @dataclass(frozen=True)
@@ -90,7 +116,7 @@ def _excerpt(span: Span, sources: Mapping[str, str]) -> list[str]:
     text = sources.get(span.file)
     if text is None:
         return []
-    lines = text.splitlines() or [""]
+    lines = source_lines(text) or [""]
     if not 1 <= span.line <= len(lines):
         return []
     line = lines[span.line - 1].expandtabs(1)
@@ -100,6 +126,13 @@ def _excerpt(span: Span, sources: Mapping[str, str]) -> list[str]:
     else:
         width = max(len(line) - start, 1)
     width = min(width, max(len(line) - start, 1))
+    if len(line) > MAX_EXCERPT:  # a window around the culprit, its caret cut to fit
+        first = max(0, start - MAX_EXCERPT // 3)
+        last = min(len(line), first + MAX_EXCERPT)
+        left, right = ("..." if first else ""), ("..." if last < len(line) else "")
+        line = left + line[first:last] + right
+        start = start - first + len(left)
+        width = max(1, min(width, last - (start - len(left))))
     gutter = f"{span.line:>5} | "
     caret = " " * (len(gutter) - 2) + "| " + " " * start + "^" + "~" * (width - 1)
     return [gutter + line, caret]
@@ -107,6 +140,7 @@ def _excerpt(span: Span, sources: Mapping[str, str]) -> list[str]:
 
 def _render_one(severity: str, message: str, span: Optional[Span], file: Optional[str],
                 sources: Mapping[str, str]) -> list[str]:
+    message = elide(message)
     if span is not None:
         out = [f"{span}: {severity}: {message}"]
         out.extend(_excerpt(span, sources))

@@ -359,4 +359,7 @@ def test_lsp_counts_lines_as_the_compiler_does():
         d = analyze(text, "m.mbs").diagnostics[0]
         rng = server.to_range(text, d.span, codec=PositionCodec())
         lines = source_lines(text)
-        assert lines[rng.start.line][rng.start.character:rng.end.character] == "y", (brk, rng)
+        assert rng.start.line == d.span.line - 1, (brk, rng, d.span)
+        assert rng.start.character == d.span.column - 1, (brk, rng, d.span)
+        culprit = lines[rng.start.line][rng.start.character:rng.end.character]
+        assert culprit == ("y" if brk in ("\r", "\r\n", "\x0c") else brk), (brk, rng)

@@ -34,7 +34,7 @@ from typing import Optional
 from lark import Lark, Token, Tree
 
 from ..errors import MbslError
-from ..frontend.mbs import parse
+from ..frontend.mbs import normalize_line_ends, parse
 from ..resources import grammar_path
 
 INDENT = "    "
@@ -143,9 +143,10 @@ def _comments(text: str) -> list[Token]:
 def format_text(text: str, file: str = "<input>") -> str:
     """The canonical layout of an MBSL source; raises MbslError (the front end's) when the
     file does not parse. The result parses to the same syntax tree."""
-    if text.startswith("\ufeff"):
-        text = text[1:]
     program = parse(text, file)  # the located errors, keywords used as names, depth limits
+    if text.startswith("\ufeff"):  # one byte-order mark (parse refuses a second)
+        text = text[1:]
+    text = normalize_line_ends(text)
     tree = _full_parser().parse(text)
     statements = [_statement_tokens(c) for c in tree.children if isinstance(c, Tree)]
     # the events in source order: (position, kind, payload)

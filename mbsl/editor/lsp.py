@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import asyncio
 import os
+import re
 from concurrent.futures import ThreadPoolExecutor
 from typing import Optional
 from urllib.parse import unquote, urlparse
@@ -58,6 +59,14 @@ def _path(uri: str) -> str:
     return uri
 
 
+_LINE = re.compile(r"[^\r\n]*(?:\r\n|\r|\n)|[^\r\n]+\Z")
+
+
+def lines_with_ends(text: str) -> list[str]:
+    """The lines of text with their line ends, split where mbsl.errors.source_lines does."""
+    return _LINE.findall(text)
+
+
 class MbslServer(LanguageServer):
     def __init__(self):
         super().__init__("mbslc", __version__,
@@ -68,8 +77,10 @@ class MbslServer(LanguageServer):
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mbsl-check")
 
     # -- positions -------------------------------------------------------------
-    def to_range(self, text: str, span: Optional[Span]) -> T.Range:
-        lines = text.splitlines(True) or [""]
+    def to_range(self, text: str, span: Optional[Span], codec=None) -> T.Range:
+        """A span as an LSP range: lines counted as the compiler counts them (\\n, \\r\\n,
+        \\r; not U+2028, \\x85, \\x0c, which str.splitlines() would split at)."""
+        lines = lines_with_ends(text) or [""]
         if span is None:
             return T.Range(T.Position(0, 0), T.Position(0, 0))
 
@@ -79,7 +90,8 @@ class MbslServer(LanguageServer):
             return ServerTextPosition(row, min(max(col - 1, 0), width))
 
         rng = ServerTextRange(clamp(span.line, span.column), clamp(span.end_line, span.end_column))
-        return self.workspace.position_codec.range_to_client_units(lines, rng)
+        codec = codec or self.workspace.position_codec
+        return codec.range_to_client_units(lines, rng)
 
     def lsp_diagnostic(self, text: str, d: Diagnostic, uri: str) -> T.Diagnostic:
         related = [T.DiagnosticRelatedInformation(T.Location(uri, self.to_range(text, n.span)),
@@ -231,9 +243,10 @@ def formatting(ls: MbslServer, params: T.DocumentFormattingParams):
     if new == text:
         return []
     # the whole document: up to the start of the line after the last one
-    end = T.Position(len(text.splitlines(True)), 0)
+    lines = lines_with_ends(text)
+    end = T.Position(len(lines), 0)
     if text and not text.endswith(("\n", "\r")):
-        end = ls.to_range(text, Span("", end.line, 1, end.line, len(text.splitlines()[-1]) + 1)).end
+        end = ls.to_range(text, Span("", end.line, 1, end.line, len(lines[-1]) + 1)).end
     return [T.TextEdit(range=T.Range(T.Position(0, 0), end), new_text=new)]
 
 

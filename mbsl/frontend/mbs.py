@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import os
+import re
 from functools import lru_cache
 from typing import Optional, Sequence
 
@@ -608,10 +610,58 @@ def check_depth(file: str, tree: Tree) -> None:
                     stack.append((c, depth if spine else depth + 1))
 
 
+#: The largest MBSL source read (a regular file is refused before it is read), and the most
+#: tokens parsed: a 5,000-joint chain takes about 90,000 tokens and half a minute; a
+#: 100,000-term sum would take gigabytes.
+MAX_SOURCE_BYTES = 2 ** 20
+MAX_TOKENS = 100_000
+
+_LONE_CR = re.compile(r"\r(?!\n)")
+
+
+def normalize_line_ends(text: str) -> str:
+    """A lone \\r made \\n (the same length, so offsets stay): the lexer and the parser's
+    line counts know \\n only, and a comment ends at a line end."""
+    return _LONE_CR.sub("\n", text) if "\r" in text else text
+
+
+def check_file_size(path: str) -> None:
+    """Refuse a file over MAX_SOURCE_BYTES before reading it (in bounded memory)."""
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        return  # reading it reports the problem
+    if size > MAX_SOURCE_BYTES:
+        raise MbslError(f"the file is {size / 2 ** 20:.1f} MiB ({size} bytes); MBSL files over "
+                        f"{MAX_SOURCE_BYTES // 2 ** 20} MiB are refused", file=path)
+
+
+def check_size(text: str, file: str) -> None:
+    """Refuse a text over MAX_SOURCE_BYTES characters or MAX_TOKENS tokens, counted lazily
+    (the tokens are not kept), before the parser builds anything."""
+    if len(text) > MAX_SOURCE_BYTES:
+        raise MbslError(f"the text has {len(text)} characters; MBSL sources over "
+                        f"{MAX_SOURCE_BYTES} are refused", file=file)
+    if len(text) < MAX_TOKENS:  # fewer characters than the limit: fewer tokens too
+        return
+    count = 0
+    try:
+        for tok in _parser().lex(text):
+            count += 1
+            if count > MAX_TOKENS:
+                raise MbslError(f"the file has more than {MAX_TOKENS} tokens (names, numbers, "
+                                "operators): too large to compile; split the system",
+                                _span(file, tok))
+    except UnexpectedInput:
+        return  # the parser reports it, located
+
+
 def parse(text: str, file: str = "<input>") -> S.Program:
     """Parse MBSL source text into a syntax tree; raises MbslError on bad input."""
     if text.startswith("\ufeff"):
         text = text[1:]
+    text = normalize_line_ends(text)
+    check_size(text, file)
     try:
         tree = _parser().parse(text)
     except UnexpectedInput as err:
