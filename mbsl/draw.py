@@ -241,7 +241,9 @@ def read_csv_row(path: str, row: int, names, sources: Optional[dict] = None) -> 
             f"the CSV has no column for {', '.join(missing)}: draw needs every variable of the "
             "configuration (the CSV 'mbslc trace --csv' writes, with the same --wrt, "
             "--simplify and --section)", head_span)
-    data = [(k + 2, r) for k, r in enumerate(lines[1:]) if any(c.strip() for c in r)]
+    # a blank line is no row; a row of empty fields is one (an error when drawn), so that
+    # --row K names the K-th row the file has
+    data = [(k + 2, r) for k, r in enumerate(lines[1:]) if r and (len(r) > 1 or r[0].strip())]
     if not data:
         raise MbslError(f"'{path}' has a header but no rows", head_span)
     if not 0 <= row < len(data):
@@ -272,7 +274,14 @@ def check_configuration(system: System, config: Mapping[str, float],
     x = np.array([float(config[n]) for n in check.q])
     if not np.all(np.isfinite(x)):
         raise MbslError(f"{what} has a value that is not finite", span)
-    rel = check.relative(x)
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            rel = check.relative(x)
+    except (OverflowError, FloatingPointError):
+        rel = np.array([np.inf])
+    if not np.all(np.isfinite(rel)):
+        raise MbslError(f"{what} has a value too large to evaluate Phi at (largest "
+                        f"{np.max(np.abs(x)):.3g}); nothing drawn", span)
     if rel.size == 0:
         return 0.0
     worst = int(np.argmax(rel))

@@ -32,8 +32,8 @@ def source_lines(text: str) -> list[str]:
 
 #: The longest word (a name, a number) a message shows whole, and the widest excerpt.
 MAX_WORD = 40
-MAX_EXCERPT = 120
-_LONG_WORD = re.compile(r"[^\s',;()\[\]]{%d,}" % (MAX_WORD + 1))
+MAX_EXCERPT = 400
+_LONG_WORD = re.compile(r"[A-Za-z0-9_.+-]{%d,}" % (MAX_WORD + 1))  # a path's '/' ends a word
 
 
 def elide(message: str) -> str:

@@ -665,9 +665,9 @@ m.mbs:4:11: error: the value of this power is too long to compute exactly (about
         H + 'eq x = 0.' + '0' * 1000 + '1e990*y\n',
         "m.mbs:4:8: error: the number 0.0000000000... has 1003 digits: numbers have at most "
         "1000\n"
-        # a line over 120 characters: a window of 120 around the culprit (issue 17)
-        "    4 | eq x = 0." + "0" * 111 + "...\n"
-        "      |        ^" + "~" * 112 + "\n",
+        # a line over 400 characters: a window of 400 around the culprit (issue 17)
+        "    4 | eq x = 0." + "0" * 391 + "...\n"
+        "      |        ^" + "~" * 392 + "\n",
         id='number_with_too_many_digits'),
     pytest.param(
         H + 'eq x = log(0)*y\n',

@@ -447,8 +447,9 @@ def _mechanism_hint(file: str, text: str, tok: Token, last: Optional[Token], exp
             return MbslError(f"unknown statement '{word}'; {_STATEMENT_ALIASES[word]}", span)
         stmt = _statement_word(text, before)
         if not at_start and stmt in _LISTS and last is not None and last.type == "NAME":
+            second = word if word != str(last) else f"{word}2"  # never 'body b, b'
             return MbslError(f"unexpected name '{word}'; separate the {_LISTS[stmt]} of a "
-                             f"'{stmt}' statement with commas, as '{stmt} {last}, {word}'",
+                             f"'{stmt}' statement with commas, as '{stmt} {last}, {second}'",
                              span)
     return None
 

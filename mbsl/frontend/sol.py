@@ -310,6 +310,8 @@ def _find_line(lines, rx: re.Pattern, start: int = 0) -> Optional[int]:
 def parse(text: str, file: str = "<input>", partial: bool = False) -> SolutionFile:
     """Parse the text of a .sol file. With partial, a file that ends early (an interrupted
     run) gives its complete boxes (``complete`` False) instead of an error."""
+    # CRLF line ends read as LF (lines and columns are the same: the \r ends each line)
+    text = text.replace("\r\n", "\n")
     if text.startswith("\ufeff"):
         text = text[1:]
     src = _Text(text, file)

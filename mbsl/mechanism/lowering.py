@@ -28,7 +28,7 @@ from typing import Optional
 import sympy
 
 from ..algebra import expand, real_value
-from ..errors import MbslError
+from ..errors import MbslError, Note
 from ..ir import Angle, Equation, Origin, Variable
 from .model import GROUND, Joint, Model
 
@@ -548,8 +548,15 @@ class Lowering:
             raise MbslError(f"'{name}' is fixed to the ground: it is a constant, not a variable",
                             self.required[name])
         if name in self.bounds:
-            lo, hi, _ = self.bounds[name]
-            iv = iv.meet(Interval(self.num(lo), self.num(hi)))
+            lo, hi, bound_span = self.bounds[name]
+            met = iv.meet(Interval(self.num(lo), self.num(hi)))
+            if met.lo > met.hi + 1e-12:  # say both ranges, never the reversed meet
+                self.check_magnitude(var, iv, origin.span)
+                raise MbslError(f"the bound [{self.num(lo):.6g}, {self.num(hi):.6g}] on "
+                                f"'{name}' does not meet the range [{iv.lo:.6g}, {iv.hi:.6g}] "
+                                "the mechanism allows", bound_span,
+                                [Note(f"'{name}' is derived here", origin.span)])
+            iv = met
         self.add_var(var, iv, "var", origin, key=name)
         self.eq(sympy.Symbol(var) - value, origin, f"{var} = {name}")
         self.quantities[name] = Quantity("coord", sympy.Symbol(var), (var,))

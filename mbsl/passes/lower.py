@@ -842,7 +842,9 @@ class _Lowerer:
             if isinstance(st, S.EqStmt):
                 equations.append(self.equation(st))
             elif isinstance(st, S.LimitStmt):
-                limits.append(self.limit(st))
+                limit = self.limit(st)
+                _refuse_second_limit(limit, limits, self.program.source_of(st.target.span))
+                limits.append(limit)
             elif isinstance(st, S.SectionItem):
                 self.add_section(st, self.section(st))
         if not equations and self.mechanism is None:
@@ -1081,6 +1083,28 @@ def _degree(e: sympy.Expr, variables) -> int:
     return 0
 
 
+def _limited(limit: Limit):
+    """What a limit restricts: a variable, or an angle combination up to its sign (g2 - g1
+    and g1 - g2 are one restriction)."""
+    if limit.kind == "distance":
+        return ("distance", limit.variable)
+    terms = tuple(sorted(limit.angle_terms))
+    negated = tuple(sorted((a, -n) for a, n in limit.angle_terms))
+    return ("angle", min(terms, negated))
+
+
+def _refuse_second_limit(limit: Limit, earlier, what: str) -> None:
+    """Two limits on one thing: their slack equations make the system degenerate (4
+    equations where 2 restrict the variable) and the counts wrong: refused, with a note at
+    the first; the intersection of the ranges is written as one limit."""
+    key = _limited(limit)
+    for e in earlier:
+        if _limited(e) == key:
+            raise MbslError(f"'{what}' is limited twice: give one limit (the intersection of "
+                            "the ranges)", limit.origin.span,
+                            [Note(f"the first limit on '{what}' is here", e.origin.span)])
+
+
 def _short(v: sympy.Expr) -> str:
     """A value for a message: its SymPy text, or a float when the text is long."""
     if v.has(sympy.zoo) or v.has(sympy.oo) or v.has(-sympy.oo):
@@ -1094,9 +1118,12 @@ def _short(v: sympy.Expr) -> str:
     if s and len(s) <= 40:
         return s
     try:
-        return f"about {complex(sympy.N(v)):.6g}"
+        z = complex(sympy.N(v))
     except (TypeError, ValueError, OverflowError):
         return "a value too long to show"
+    if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+        return "a value too large to show"
+    return f"about {z.real:.6g}" if z.imag == 0 else f"about {z:.6g}"
 
 
 def run(program: S.Program, options: Options = Options()) -> System:
