@@ -10,6 +10,8 @@ from mbsl import syntax as S
 from mbsl.driver import compile_text
 from mbsl.errors import MbslError, Span
 from mbsl.frontend.mbs import parse
+from mbsl.errors import render
+from conftest import EXAMPLES
 
 
 def stmts(text: str):
@@ -307,3 +309,67 @@ def test_angle_limit_with_a_constant_shift_is_an_angle_limit():
     (lim,) = compile_text(text, "f.mbs").limits
     assert lim.kind == "angle" and lim.angle_terms == (("g", 1),)
     assert lim.shift == sympy.pi / 4
+
+
+# ----------------------------------------------- keywords that are names (issue 17)
+
+SLIDER_CRANK_ROD = (EXAMPLES / "slider_crank_joints.mbs").read_text(encoding="utf-8") \
+    .replace("conrod", "rod")
+
+
+def test_rod_is_a_name_in_the_slider_crank():
+    """'body crank, rod, slider': the same system as the example's 'conrod', names aside."""
+    from mbsl.driver import compile_text
+    from mbsl.targets import TARGETS, TargetOptions, prepare
+    target = TARGETS["cuik"]
+
+    def cuik(text, file):
+        system = compile_text(text, file)
+        return target.render(prepare(system, target), TargetOptions(source_name="x.mbs"))
+
+    original = (EXAMPLES / "slider_crank_joints.mbs").read_text(encoding="utf-8")
+    assert cuik(SLIDER_CRANK_ROD, "slider_crank_joints.mbs") == \
+        cuik(original, "slider_crank_joints.mbs").replace("conrod", "rod")
+
+
+@pytest.mark.parametrize("word", ["rod", "leg", "point", "body", "axis", "axes", "length",
+                                  "bound", "section", "along", "translating", "revolute",
+                                  "prismatic", "spherical", "universal", "planar", "spatial"])
+def test_mechanism_keywords_are_names(word):
+    """Each mechanism keyword as a body, a joint, a point and in an expression."""
+    from mbsl.driver import compile_text
+    text = (f"mechanism m\nplanar\nconst l = 1\nbody {word}\n"
+            f"revolute j: ground(0, 0) -- {word}(0, 0)\n"
+            f"point P = {word}(l, 0)\nlimit j in [-1, 1]\noutput P\nsingular wrt outputs\n")
+    system = compile_text(text, "m.mbs")
+    assert "P_x" in system.variable_names()
+    text2 = (f"mechanism m\nplanar\nconst {word} = 1\nbody b\n"
+             f"revolute {word}2: ground(0, 0) -- b(0, 0)\nprismatic s: ground(0, 0) -- b({word}, 0)"
+             " along (1, 0)\noutput s\nsingular wrt outputs\n")
+    if word != "s":
+        compile_text(text2, "m.mbs")
+
+
+def test_the_keywords_still_parse_as_keywords_where_they_are_keywords():
+    """A name and a keyword side by side: 'body body translating', 'revolute rod: ...
+    axis ...', 'section length = 1' after a joint named length."""
+    prog = parse("planar\nbody body translating, rod\nrevolute axis: ground(0, 0) -- rod(0, 0)\n"
+                 "prismatic length: ground(0, 0) -- body(0, 0) along (1, 0)\n"
+                 "section length = 1\n", "m.mbs")
+    kinds = [type(s).__name__ for s in prog.statements]
+    assert kinds == ["GeometryStmt", "BodyDecl", "BodyDecl", "JointStmt", "JointStmt",
+                     "SectionItem"]
+    assert prog.statements[1].name.name == "body" and prog.statements[1].translating
+    assert prog.statements[3].name.name == "axis" and prog.statements[3].kind == "revolute"
+    assert prog.statements[4].name.name == "length"
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("body crank, var\n", "m.mbs:1:13: error: 'var' is a keyword and cannot be used as a name"),
+    ("planar\nbody b\nsection b.orientation = identity\nconst identity = 1\n",
+     "m.mbs:4:7: error: 'identity' is a keyword and cannot be used as a name"),
+])
+def test_reserved_keywords_stay_located_errors(text, expected):
+    with pytest.raises(MbslError) as err:
+        parse(text, "m.mbs")
+    assert render(err.value.diagnostic, {"m.mbs": text}).startswith(expected)

@@ -29,6 +29,13 @@ KEYWORDS = frozenset(
     "axes along length bound section identity rot".split()
 )
 
+#: The keywords that are names too wherever a name may stand (grammar rule ident): the
+#: mechanism statements' words, which the parser tells from names by their position.
+SOFT_KEYWORDS = frozenset(
+    "planar spatial body translating point revolute prismatic spherical universal leg rod axis "
+    "axes along length bound section".split()
+)
+
 STATEMENT_KEYWORDS = ("mechanism", "const", "angle", "var", "eq", "limit", "output", "input",
                       "singular", "planar", "spatial", "body", "point", "revolute", "prismatic",
                       "spherical", "universal", "leg", "rod", "bound", "section")
@@ -64,7 +71,7 @@ class _ToSyntax(Transformer_NonRecursive):
     def ident(self, meta, children):
         tok = children[0]
         span = _span(self.file, tok)
-        if str(tok) in KEYWORDS:
+        if str(tok) in KEYWORDS and str(tok) not in SOFT_KEYWORDS:  # pragma: no cover
             raise MbslError(f"'{tok}' is a keyword and cannot be used as a name", span)
         return S.Ident(str(tok), span)
 
@@ -319,6 +326,8 @@ def _expected_in_words(expected) -> str:
     if stmt <= rest:
         parts.append("a statement (" + ", ".join(STATEMENT_KEYWORDS) + ")")
         rest -= stmt
+    if "a name" in rest:  # a mechanism keyword is accepted there as a name: one of its kind
+        rest -= {f"'{k}'" for k in SOFT_KEYWORDS}
     expression_start = {"a name", "a number", "'('", "'+'", "'-'"}
     if expression_start <= rest and not (ops - {"'+'", "'-'"}) & rest:
         parts.append("an expression")
@@ -709,6 +718,12 @@ def _section_syntax_error(file: str, text: str, err: UnexpectedInput) -> MbslErr
         pos = len(text) if eof else err.token.start_pos
         before = _tokens_before(text, pos)
         tok = None if eof else err.token
+        first = before[0] if before else tok
+        if first is not None and str(first) == "section" and first.type != "NAME":
+            # 'section' is a name too (a mechanism keyword): the flag's text began with it
+            return MbslError(f"{SECTION_FLAG} takes what follows the keyword: write "
+                             f"{SECTION_FLAG} 'P.z = 0.5' for 'section P.z = 0.5'",
+                             _span(file, first))
         if tok is not None and not before and str(tok) == "section":
             return MbslError(f"{SECTION_FLAG} takes what follows the keyword: write "
                              f"{SECTION_FLAG} 'P.z = 0.5' for 'section P.z = 0.5'",
