@@ -336,3 +336,69 @@ def test_mutated_cuik_files(text, with_wrt):
     with time_limit(LIMIT):
         check(text, CUIK_FILE, options)
     assert time.process_time() - start < LIMIT
+
+
+# ------------------------------------- the mechanism statements, through the CLI (issue 17)
+
+_KINDS = ("revolute", "prismatic", "spherical", "universal", "leg", "rod")
+_NUMBERS = ("0", "1", "-1", "1e300", "1e-300", "0.5", "1e200", "3", "999999", "2*pi")
+_MECHANISMS = [p for p in sorted(EXAMPLES.glob("*.mbs"))
+               if re.search(r"^(planar|spatial)\b", p.read_text(encoding="utf-8"), re.M)]
+
+
+def _mutant(rng, text: str) -> str:
+    """One to three of: a joint of another kind, a number changed, a name renamed (to
+    another name of the file or a keyword), a line duplicated or dropped."""
+    lines = text.splitlines()
+    for _ in range(rng.randint(1, 3)):
+        k = rng.randrange(len(lines))
+        line = lines[k]
+        move = rng.randrange(5)
+        if move == 0 and line.split(" ", 1)[0] in _KINDS:
+            lines[k] = rng.choice(_KINDS) + " " + line.split(" ", 1)[1]
+        elif move == 1 and re.search(r"\d", line):
+            numbers = list(re.finditer(r"\d+(\.\d+)?", line))
+            m = rng.choice(numbers)
+            lines[k] = line[:m.start()] + rng.choice(_NUMBERS) + line[m.end():]
+        elif move == 2:
+            names = re.findall(r"\b[A-Za-z_]\w*\b", text)
+            if names:
+                old = rng.choice(names)
+                new = rng.choice(names + ["rod", "axis", "ground", "length", "P"])
+                lines[k] = re.sub(rf"\b{re.escape(old)}\b", new, line)
+        elif move == 3:
+            lines.insert(k, line)
+        else:
+            del lines[k]
+            if not lines:
+                lines = [line]
+    return "\n".join(lines) + "\n"
+
+
+def test_mutated_mechanisms_through_the_cli(tmp_path, capsys):
+    """Mutants of every mechanism example compiled by the CLI: exit 0, 1 or 2, never a
+    traceback (any other exception fails the test here)."""
+    import random
+    from mbsl.cli import main
+    rng = random.Random(17)
+    start = time.monotonic()
+    statuses = []
+    for n in range(200):
+        source = rng.choice(_MECHANISMS)
+        text = _mutant(rng, source.read_text(encoding="utf-8"))
+        path = tmp_path / f"m{n}.mbs"
+        path.write_text(text, encoding="utf-8")
+        capsys.readouterr()
+        try:
+            code = main([str(path), "-o", str(tmp_path / "out.cuik")])
+        except SystemExit as exc:
+            code = exc.code
+        out, err = capsys.readouterr()
+        assert code in (0, 1, 2), (code, text, err)
+        assert "Traceback" not in err, (text, err)
+        if code == 1:
+            assert err.startswith((str(path), "mbslc: error:")), (text, err)
+        statuses.append(code)
+        if time.monotonic() - start > 20:
+            break
+    assert 0 in statuses and 1 in statuses  # the mutants reach both outcomes
