@@ -652,3 +652,26 @@ def test_real_cuik_solves_the_elbow_section(mbslc, tmp_path):
     on_boxes = float(re.search(r"traced points on the CUIK boxes: ([\d.]+) %", out).group(1))
     on_curves = float(re.search(r"CUIK boxes on the traced curves: ([\d.]+) %", out).group(1))
     assert on_boxes > 98 and on_curves > 98, out
+
+
+def test_derived_ranges_contain_an_assembled_configuration_of_the_linear_delta():
+    """The linear Delta assembles at P = (0.3, 0, 0.5) (each carriage height from its rod's
+    length, below), so the ranges derived for P and the strokes must contain it. Kills the
+    mutation that narrowed the derived range of P_x to [-0.234, 0.234] (the x interval of
+    `held` scaled by 0.52 in Lowering.held_box; checked by hand), which no other test
+    caught (issue 17, part 5)."""
+    import math
+    from conftest import compile_example
+    system = compile_example("linear_delta")
+    ranges = {v.name: (float(v.lo), float(v.hi)) for v in system.variables}
+    R, r, L = 1.0, 0.25, 1.1
+    P = (0.3, 0.0, 0.5)
+    config = {"P_x": P[0], "P_y": P[1], "P_z": P[2]}
+    for i, a in enumerate((math.pi / 2, 7 * math.pi / 6, 11 * math.pi / 6), 1):
+        dx = P[0] + (r - R) * math.cos(a)
+        dy = P[1] + (r - R) * math.sin(a)
+        config[f"s{i}"] = P[2] + math.sqrt(L * L - dx * dx - dy * dy)  # the carriage above
+    assert all(0 <= config[f"s{i}"] <= 2 for i in (1, 2, 3)), config  # within its bound
+    for name, value in config.items():
+        lo, hi = ranges[name]
+        assert lo <= value <= hi, (name, value, (lo, hi))
