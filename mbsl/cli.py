@@ -94,8 +94,8 @@ def _check_output_names(args, parser: argparse.ArgumentParser) -> None:
             parser.error(f"{flag} needs a file name, got an empty one")
         if value != "-" and os.path.exists(value) and os.path.exists(args.file) \
                 and os.path.samefile(value, args.file):
-            raise MbslError(f"{flag} {value} is the input file: choose another name "
-                            "(writing it would replace the source)", file=args.file)
+            raise MbslError(f"{flag} {value} is the input file: choose another name",
+                            file=args.file)
 
 
 def _common(p: argparse.ArgumentParser) -> None:

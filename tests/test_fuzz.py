@@ -340,7 +340,7 @@ def test_mutated_cuik_files(text, with_wrt):
 
 # ------------------------------------- the mechanism statements, through the CLI (issue 17)
 
-_KINDS = ("revolute", "prismatic", "spherical", "universal", "leg", "rod")
+_CLI_KINDS = ("revolute", "prismatic", "spherical", "universal", "leg", "rod")
 _NUMBERS = ("0", "1", "-1", "1e300", "1e-300", "0.5", "1e200", "3", "999999", "2*pi")
 _MECHANISMS = [p for p in sorted(EXAMPLES.glob("*.mbs"))
                if re.search(r"^(planar|spatial)\b", p.read_text(encoding="utf-8"), re.M)]
@@ -354,8 +354,8 @@ def _mutant(rng, text: str) -> str:
         k = rng.randrange(len(lines))
         line = lines[k]
         move = rng.randrange(5)
-        if move == 0 and line.split(" ", 1)[0] in _KINDS:
-            lines[k] = rng.choice(_KINDS) + " " + line.split(" ", 1)[1]
+        if move == 0 and line.split(" ", 1)[0] in _CLI_KINDS:
+            lines[k] = rng.choice(_CLI_KINDS) + " " + line.split(" ", 1)[1]
         elif move == 1 and re.search(r"\d", line):
             numbers = list(re.finditer(r"\d+(\.\d+)?", line))
             m = rng.choice(numbers)
