@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import os
+import re
 from functools import lru_cache
 from typing import Optional, Sequence
 
@@ -25,6 +27,13 @@ KEYWORDS = frozenset(
     # spec/mbsl-mechanisms.md section 1
     "planar spatial body translating point revolute prismatic spherical universal leg rod axis "
     "axes along length bound section identity rot".split()
+)
+
+#: The keywords that are names too wherever a name may stand (grammar rule ident): the
+#: mechanism statements' words, which the parser tells from names by their position.
+SOFT_KEYWORDS = frozenset(
+    "planar spatial body translating point revolute prismatic spherical universal leg rod axis "
+    "axes along length bound section".split()
 )
 
 STATEMENT_KEYWORDS = ("mechanism", "const", "angle", "var", "eq", "limit", "output", "input",
@@ -62,7 +71,7 @@ class _ToSyntax(Transformer_NonRecursive):
     def ident(self, meta, children):
         tok = children[0]
         span = _span(self.file, tok)
-        if str(tok) in KEYWORDS:
+        if str(tok) in KEYWORDS and str(tok) not in SOFT_KEYWORDS:  # pragma: no cover
             raise MbslError(f"'{tok}' is a keyword and cannot be used as a name", span)
         return S.Ident(str(tok), span)
 
@@ -317,6 +326,8 @@ def _expected_in_words(expected) -> str:
     if stmt <= rest:
         parts.append("a statement (" + ", ".join(STATEMENT_KEYWORDS) + ")")
         rest -= stmt
+    if "a name" in rest:  # a mechanism keyword is accepted there as a name: one of its kind
+        rest -= {f"'{k}'" for k in SOFT_KEYWORDS}
     expression_start = {"a name", "a number", "'('", "'+'", "'-'"}
     if expression_start <= rest and not (ops - {"'+'", "'-'"}) & rest:
         parts.append("an expression")
@@ -445,8 +456,9 @@ def _mechanism_hint(file: str, text: str, tok: Token, last: Optional[Token], exp
             return MbslError(f"unknown statement '{word}'; {_STATEMENT_ALIASES[word]}", span)
         stmt = _statement_word(text, before)
         if not at_start and stmt in _LISTS and last is not None and last.type == "NAME":
+            second = word if word != str(last) else f"{word}2"  # never 'body b, b'
             return MbslError(f"unexpected name '{word}'; separate the {_LISTS[stmt]} of a "
-                             f"'{stmt}' statement with commas, as '{stmt} {last}, {word}'",
+                             f"'{stmt}' statement with commas, as '{stmt} {last}, {second}'",
                              span)
     return None
 
@@ -608,10 +620,58 @@ def check_depth(file: str, tree: Tree) -> None:
                     stack.append((c, depth if spine else depth + 1))
 
 
+#: The largest MBSL source read (a regular file is refused before it is read), and the most
+#: tokens parsed: a 5,000-joint chain takes about 90,000 tokens and half a minute; a
+#: 100,000-term sum would take gigabytes.
+MAX_SOURCE_BYTES = 2 ** 20
+MAX_TOKENS = 100_000
+
+_LONE_CR = re.compile(r"\r(?!\n)")
+
+
+def normalize_line_ends(text: str) -> str:
+    """A lone \\r made \\n (the same length, so offsets stay): the lexer and the parser's
+    line counts know \\n only, and a comment ends at a line end."""
+    return _LONE_CR.sub("\n", text) if "\r" in text else text
+
+
+def check_file_size(path: str) -> None:
+    """Refuse a file over MAX_SOURCE_BYTES before reading it (in bounded memory)."""
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        return  # reading it reports the problem
+    if size > MAX_SOURCE_BYTES:
+        raise MbslError(f"the file is {size / 2 ** 20:.1f} MiB ({size} bytes); MBSL files over "
+                        f"{MAX_SOURCE_BYTES // 2 ** 20} MiB are refused", file=path)
+
+
+def check_size(text: str, file: str) -> None:
+    """Refuse a text over MAX_SOURCE_BYTES characters or MAX_TOKENS tokens, counted lazily
+    (the tokens are not kept), before the parser builds anything."""
+    if len(text) > MAX_SOURCE_BYTES:
+        raise MbslError(f"the text has {len(text)} characters; MBSL sources over "
+                        f"{MAX_SOURCE_BYTES} are refused", file=file)
+    if len(text) < MAX_TOKENS:  # fewer characters than the limit: fewer tokens too
+        return
+    count = 0
+    try:
+        for tok in _parser().lex(text):
+            count += 1
+            if count > MAX_TOKENS:
+                raise MbslError(f"the file has more than {MAX_TOKENS} tokens (names, numbers, "
+                                "operators): too large to compile; split the system",
+                                _span(file, tok))
+    except UnexpectedInput:
+        return  # the parser reports it, located
+
+
 def parse(text: str, file: str = "<input>") -> S.Program:
     """Parse MBSL source text into a syntax tree; raises MbslError on bad input."""
     if text.startswith("\ufeff"):
         text = text[1:]
+    text = normalize_line_ends(text)
+    check_size(text, file)
     try:
         tree = _parser().parse(text)
     except UnexpectedInput as err:
@@ -658,6 +718,12 @@ def _section_syntax_error(file: str, text: str, err: UnexpectedInput) -> MbslErr
         pos = len(text) if eof else err.token.start_pos
         before = _tokens_before(text, pos)
         tok = None if eof else err.token
+        first = before[0] if before else tok
+        if first is not None and str(first) == "section" and first.type != "NAME":
+            # 'section' is a name too (a mechanism keyword): the flag's text began with it
+            return MbslError(f"{SECTION_FLAG} takes what follows the keyword: write "
+                             f"{SECTION_FLAG} 'P.z = 0.5' for 'section P.z = 0.5'",
+                             _span(file, first))
         if tok is not None and not before and str(tok) == "section":
             return MbslError(f"{SECTION_FLAG} takes what follows the keyword: write "
                              f"{SECTION_FLAG} 'P.z = 0.5' for 'section P.z = 0.5'",
