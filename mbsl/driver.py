@@ -52,6 +52,9 @@ def read_source(path: str, frontend: Optional[str] = None) -> str:
     elif frontend_for(path, frontend) == "world":
         from .frontend import world
         world.check_size(path)
+    elif frontend_for(path, frontend) == "cuik":
+        # a generated system can be large: a 1,000-link chain's is about 1 MB
+        check_file_size(path, 16 * 2 ** 20, "CUIK")
     else:
         check_file_size(path)
     data = read_bytes(path)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import SHARED, require
+from conftest import SOLUTIONS, cuiksuite
 from mbsl.driver import compile_text, read_source
 from mbsl.errors import MbslError
 from mbsl.frontend import cuik
@@ -52,19 +52,17 @@ REFUSED = {
 
 
 def world_file(name: str) -> Path:
-    """NAME.world from MBSL_CUIKSUITE's examples/ or the shared folder (skip, or fail in CI,
+    """NAME.world from the shared folder or MBSL_CUIKSUITE's examples/ (skip, or fail in CI,
     where neither has it)."""
-    checkout = os.environ.get("MBSL_CUIKSUITE")
-    if checkout:
-        folder, stem = name.split("__")
-        p = Path(checkout) / "examples" / folder / f"{stem}.world"
-        if p.exists():
-            return p
-    return require(SHARED / "cuik-world" / f"{name}.world")
+    folder, stem = name.split("__")
+    return cuiksuite(f"cuik-world/{name}.world", f"{folder}/{stem}.world")
 
 
 def links_cuik(name: str) -> Path:
-    return require(SHARED / "cuik-world" / f"{name}.links.cuik")
+    """CuikSuite's own equations for NAME.world (cuikequations' output: in the shared
+    folder only)."""
+    folder, stem = name.split("__")
+    return cuiksuite(f"cuik-world/{name}.links.cuik", f"{folder}/{stem}.links.cuik")
 
 
 def cuik_system(name: str):
@@ -274,26 +272,26 @@ def _plane_agreement(sol_path: Path, system, sol_xy, our_xy, n_seeds=200):
     return float(np.mean(d_ours <= reach)), float(np.mean(d_boxes <= reach + 0.05)), reach
 
 
-def test_3r_singular_set_is_cuiks(shared):
+def test_3r_singular_set_is_cuiks():
     """WSSingularities/3R.world turns about -y, so its plane is x-z: the report's (x, y) are
     end_effector's (x, z), and the real CUIK solver's boxes of three_r are the reference."""
     path = world_file("WSSingularities__3R")
     system = compile_text(read_source(str(path)), str(path),
                           Options(wrt=("end_effector.x", "end_effector.z")))
     assert system.wrt == ("end_effector_x", "end_effector_z")
-    ours_in, boxes_hit, reach = _plane_agreement(shared / "cuik-solutions" / "three_r.sol",
+    ours_in, boxes_hit, reach = _plane_agreement(SOLUTIONS / "three_r.sol",
                                                  system, ("x", "y"),
                                                  ("end_effector_x", "end_effector_z"))
     assert ours_in >= 0.99 and boxes_hit >= 0.97, (ours_in, boxes_hit, reach)
 
 
-def test_3r_wrong_plane_is_not_cuiks(shared):
+def test_3r_wrong_plane_is_not_cuiks():
     """The comparison can fail: the report's (x, y) against end_effector's (x, y) (y = 0)."""
     path = world_file("WSSingularities__3R")
     system = compile_text(read_source(str(path)), str(path),
                           Options(wrt=("end_effector.x", "end_effector.z"),
                                   outputs=("end_effector.y",)))
-    ours_in, boxes_hit, _ = _plane_agreement(shared / "cuik-solutions" / "three_r.sol",
+    ours_in, boxes_hit, _ = _plane_agreement(SOLUTIONS / "three_r.sol",
                                              system, ("x", "y"),
                                              ("end_effector_x", "end_effector_y"), n_seeds=60)
     assert boxes_hit < 0.5

@@ -635,15 +635,15 @@ def normalize_line_ends(text: str) -> str:
     return _LONE_CR.sub("\n", text) if "\r" in text else text
 
 
-def check_file_size(path: str) -> None:
-    """Refuse a file over MAX_SOURCE_BYTES before reading it (in bounded memory)."""
+def check_file_size(path: str, limit: int = MAX_SOURCE_BYTES, what: str = "MBSL") -> None:
+    """Refuse a file over limit bytes before reading it (in bounded memory)."""
     try:
         size = os.stat(path).st_size
     except OSError:
         return  # reading it reports the problem
-    if size > MAX_SOURCE_BYTES:
-        raise MbslError(f"the file is {size / 2 ** 20:.1f} MiB ({size} bytes); MBSL files over "
-                        f"{MAX_SOURCE_BYTES // 2 ** 20} MiB are refused", file=path)
+    if size > limit:
+        raise MbslError(f"the file is {size / 2 ** 20:.1f} MiB ({size} bytes); {what} files over "
+                        f"{limit // 2 ** 20} MiB are refused", file=path)
 
 
 def check_size(text: str, file: str) -> None:
