@@ -16,6 +16,7 @@ import pytest
 from conftest import EXAMPLES, compile_example
 from mbsl.driver import compile_text
 from mbsl.numeric import PHI_KINDS, NumericSystem, numeric_rank
+from mbsl.passes import Options
 from mbsl.report import RANK_RTOL, _classify, user_freedoms
 
 MECHANISMS = sorted(p.stem for p in EXAMPLES.glob("*.mbs")
@@ -213,3 +214,40 @@ def test_simplify_keeps_the_count(mbslc):
     assert mobility_lines(out) == (3, 3)
     assert "with the file's" not in out
     assert compile_example("three_r_joints", simplify=True).eliminated  # the limits' went
+
+
+THREE_UPU = """\
+mechanism three_upu
+spatial
+body lower1, upper1, lower2, upper2, lower3, upper3, platform
+point A1 = ground(0, 1, 0), A2 = ground(-0.866, -0.5, 0), A3 = ground(0.866, -0.5, 0)
+point B1 = platform(0, 0.5, 0), B2 = platform(-0.433, -0.25, 0), B3 = platform(0.433, -0.25, 0)
+universal a1: A1 -- lower1(0, 0, 0) axes (1, 0, 0), (0, 1, 0)
+universal a2: A2 -- lower2(0, 0, 0) axes (1, 0, 0), (0, 1, 0)
+universal a3: A3 -- lower3(0, 0, 0) axes (1, 0, 0), (0, 1, 0)
+prismatic l1: lower1(0, 0, 0) -- upper1(0, 0, 0) along (0, 0, 1)
+prismatic l2: lower2(0, 0, 0) -- upper2(0, 0, 0) along (0, 0, 1)
+prismatic l3: lower3(0, 0, 0) -- upper3(0, 0, 0) along (0, 0, 1)
+universal b1: upper1(0, 0, 0) -- B1 axes (1, 0, 0), (0, 1, 0)
+universal b2: upper2(0, 0, 0) -- B2 axes (1, 0, 0), (0, 1, 0)
+universal b3: upper3(0, 0, 0) -- B3 axes (1, 0, 0), (0, 1, 0)
+bound l1 in [0.3, 3], l2 in [0.3, 3], l3 in [0.3, 3]
+"""
+
+
+def test_loops_closed_at_universal_joints(mbslc, in_tmp):
+    """A 3-UPU: the tree reaches the platform through leg 1, so b2 and b3 close their
+    loops, at universal joints (3 position equations and the axes staying perpendicular:
+    4 constraints each). Kills the mutation that drops the axis equation of a closing
+    universal joint: each leg would then spin about its line, mobility 5, not 3."""
+    system = compile_text(THREE_UPU, "upu.mbs", Options(wrt=("none",)))
+    assert system.mechanism.model.closures == ("b2", "b3")
+    notes = [(e.origin.description, e.note) for e in system.equations
+             if e.origin.description.startswith("closure of")]
+    assert notes == [(f"closure of universal {j}", n) for j in ("b2", "b3")
+                     for n in ("x", "y", "z", "the axes stay perpendicular")]
+    Path("upu.mbs").write_text(THREE_UPU, encoding="utf-8")
+    code, out, err = mbslc("check", "upu.mbs")
+    assert code == 0, err
+    assert mobility_lines(out) == (3, 3)
+    assert "(no redundant equation)" in out
