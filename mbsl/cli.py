@@ -1011,6 +1011,11 @@ def _run_lsp(argv: Sequence[str]) -> int:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    # small dense matrices: one BLAS thread is fastest, and it must be said before numpy
+    # loads (an input's front end may load it: the URDF importer ranks Jacobians; a UR5
+    # section took 20 s of CPU in 11.7 s of wall time with the threads)
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
     try:
         return _main(argv)
     except BrokenPipeError:

@@ -656,19 +656,16 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
 
     for i in range(n_seeds):
         x0 = num.lo + rng.random(num.n) * span
-        # Two ways from each random point, whose points differ. The projection of the
-        # point itself, as before the two-stage seed (Newton, and least_squares while
-        # fewer than 10 of its seeds have converged), its curves traced at once; and the
-        # two-stage seed (on the examples and robots it reaches the set 1.1 to 12 times
-        # as often, for less time), kept for after the last random point, so that the
+        # Two ways from each random point. The projection of the point itself, as before
+        # the two-stage seed (Newton, and least_squares while fewer than 10 of its seeds
+        # have converged), its curves traced at once; where it fails, the two-stage seed
+        # (on the examples and robots it reaches the set 1.1 to 12 times as often, for
+        # less time), kept for after the last random point, so that the
         # curves traced are at least those the first way finds (tracing is order-
         # dependent: on the planar Stewart the seeds taken in one stream missed a
         # curve). Each way while it pays: after 40 tries, at least 1 in 20 reaching the
         # set (on the Panda's section Newton from the point never does, at 56 ms a try,
         # and least_squares once in 60, at 0.4 s).
-        x = stages.seed(x0)
-        if x is not None:
-            later.append(x)
         before = len(converged)
         if pays(plain):
             lsq = plain[1] + squares[1] < 10 and pays(squares)
@@ -682,6 +679,11 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
                 plain[1] += 1
             if y is not None:
                 consider(y)
+        x = None
+        if len(converged) == before:  # the point's own projection found nothing
+            x = stages.seed(x0)
+            if x is not None:
+                later.append(x)
         reached += x is not None or len(converged) > before
         if bar:
             bar.update(1)
