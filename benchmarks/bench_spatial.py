@@ -17,35 +17,14 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import resource
-import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from _timing import ROOT, medians, run  # benchmarks/ is the script's folder, on sys.path
+
 EXAMPLES = ("gough_stewart", "gough_stewart_ups", "elbow_arm", "linear_delta", "rotary_delta",
             "three_rps")
-
-
-def run(args: list[str]) -> tuple[float, float, str]:
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "mbsl.cli", *args], cwd=ROOT,
-                          capture_output=True, text=True)
-    wall = time.perf_counter() - start
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if proc.returncode != 0:
-        sys.exit(f"mbslc {' '.join(args)} failed:\n{proc.stderr}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu, proc.stdout
-
-
-def medians(results) -> tuple[float, float]:
-    return (statistics.median(w for w, _, _ in results),
-            statistics.median(c for _, c, _ in results))
 
 
 def main() -> int:

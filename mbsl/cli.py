@@ -183,7 +183,6 @@ def import_parser() -> argparse.ArgumentParser:
 def _run_import(args, reporter: "_Reporter") -> int:
     from .driver import frontend_for, read_source
     from .frontend import urdf
-    from .frontend.mbs import parse
     kind = args.frontend or frontend_for(args.file)
     if kind == "world":
         return _run_import_world(args, reporter)
@@ -203,6 +202,13 @@ def _run_import(args, reporter: "_Reporter") -> int:
     text = read_source(args.file, "urdf")
     reporter.sources[args.file] = text
     imported = urdf.import_text(text, args.file, args.base, args.tip)
+    return _write_imported(args, reporter, imported)
+
+
+def _write_imported(args, reporter: "_Reporter", imported) -> int:
+    """An importer's MBSL text: checked to parse, its notes shown, written to -o (atomic)
+    or standard output."""
+    from .frontend.mbs import parse
     parse(imported.text, args.output if args.output != "-" else "<imported>")  # must parse
     for n in imported.notes:
         reporter.show(n)
@@ -223,7 +229,6 @@ def _run_import(args, reporter: "_Reporter") -> int:
 def _run_import_world(args, reporter: "_Reporter") -> int:
     from .driver import read_source
     from .frontend import world
-    from .frontend.mbs import parse
     if args.base is not None or args.tip is not None:
         raise MbslError("--base and --tip choose the chain of a URDF robot; this is a CuikSuite "
                         ".world file", file=args.file)
@@ -237,21 +242,7 @@ def _run_import_world(args, reporter: "_Reporter") -> int:
     roles = {"wrt": list(args.wrt or ()), "output": list(args.outputs),
              "input": list(args.inputs)}
     imported = world.import_text(text, args.file, roles)
-    parse(imported.text, args.output if args.output != "-" else "<imported>")  # must parse
-    for n in imported.notes:
-        reporter.show(n)
-    if args.output == "-":
-        sys.stdout.write(imported.text)
-        sys.stdout.flush()
-        return 0
-    if not args.output.endswith(".mbs"):
-        reporter.show(warning(f"mbslc import writes MBSL text, but the output is named "
-                              f"'{args.output}'"))
-    try:
-        write_atomic(args.output, imported.text)
-    except OSError as exc:
-        raise MbslError(f"cannot write the output: {exc.strerror} ({exc.filename or ''})") from None
-    return 0
+    return _write_imported(args, reporter, imported)
 
 
 def compile_parser() -> argparse.ArgumentParser:

@@ -137,17 +137,7 @@ def compile_urdf(text: str, file: str, options: Options = Options(),
     relocates later diagnostics with it)."""
     from .frontend import urdf
     imported = urdf.import_text(text, file, base, tip)
-    mbs_file = imported_name(file)
-    if on_import is not None:
-        on_import(imported, mbs_file)
-    try:
-        system = run_pipeline(append_sections(parse(imported.text, mbs_file),
-                                              options.sections), options)
-    except MbslError as err:
-        d = urdf.relocate(err.diagnostic, imported, mbs_file)
-        raise MbslError(d.message, d.span, d.notes, d.file) from None
-    warnings = tuple(urdf.relocate(w, imported, mbs_file) for w in system.warnings)
-    return system.replace(warnings=imported.notes + warnings, file=file)
+    return _compile_imported(imported, urdf.relocate, file, options, on_import)
 
 
 def compile_world(text: str, file: str, options: Options = Options(),
@@ -160,6 +150,13 @@ def compile_world(text: str, file: str, options: Options = Options(),
     for section in options.sections:
         wanted |= set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", section))
     imported = world.import_text(text, file, wanted=wanted)
+    return _compile_imported(imported, world.relocate, file, options, on_import)
+
+
+def _compile_imported(imported, relocate, file: str, options: Options, on_import) -> System:
+    """The MBSL text a front end wrote, through the ordinary path: every diagnostic
+    relocated into the source file, the import's notes first. on_import(imported, name)
+    is called with the text (the CLI relocates later diagnostics with it)."""
     mbs_file = imported_name(file)
     if on_import is not None:
         on_import(imported, mbs_file)
@@ -167,9 +164,9 @@ def compile_world(text: str, file: str, options: Options = Options(),
         system = run_pipeline(append_sections(parse(imported.text, mbs_file),
                                               options.sections), options)
     except MbslError as err:
-        d = world.relocate(err.diagnostic, imported, mbs_file)
+        d = relocate(err.diagnostic, imported, mbs_file)
         raise MbslError(d.message, d.span, d.notes, d.file) from None
-    warnings = tuple(world.relocate(w, imported, mbs_file) for w in system.warnings)
+    warnings = tuple(relocate(w, imported, mbs_file) for w in system.warnings)
     return system.replace(warnings=imported.notes + warnings, file=file)
 
 
