@@ -135,6 +135,7 @@ class Limit:
     variable: Optional[str] = None  # distance limits
     angle_terms: tuple[tuple[str, int], ...] = ()  # angle limits: (angle, integer coefficient)
     shift: sympy.Expr = sympy.Integer(0)  # angle limits: the constant part of the expression
+    subject: str = ""  # the limited expression as written ("j2", "g2 - g1", "P.x")
 
 
 @dataclass(frozen=True)

@@ -838,10 +838,7 @@ def limit_causes(system, num: NumericSystem, result: TraceResult, tol: float = 1
 
     def label(lim) -> str:
         """What the limit is on, as written ('limit j2 in [...]': j2), else its label."""
-        words = lim.origin.description.split()
-        if len(words) >= 3 and words[0] == "limit" and words[2] == "in":
-            return words[1]
-        return lim.variable or lim.label
+        return lim.subject or lim.variable or lim.label
     angle_vars = {a.name: (a.cos, a.sin) for a in system.angles}
     values = system.constant_values()
     out = []

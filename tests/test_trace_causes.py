@@ -37,7 +37,7 @@ def test_each_curve_is_at_the_limits_it_names(three_r):
     causes = limit_causes(system, num, result)
     assert len(causes) == len(result.pieces)
     interior = at_limit = 0
-    by_joint = {lim.origin.description.split()[1]: lim for lim in system.limits}
+    by_joint = {lim.subject: lim for lim in system.limits}
     assert sorted(by_joint) == ["j1", "j2", "j3"]
     for piece, cause in zip(result.pieces, causes):
         if cause is None:

@@ -195,7 +195,7 @@ def test_panda_traced_set_is_singular_or_at_a_limit(panda):
     oracle, system, num, result = panda
     assert len(result.points) > 100
     causes = limit_causes(system, num, result)
-    limits = {lim.origin.description.split()[1]: (float(lim.lo), float(lim.hi))
+    limits = {lim.subject: (float(lim.lo), float(lim.hi))
               for lim in system.limits}
     singular_pieces = limit_pieces = 0
     for piece, cause in zip(result.pieces, causes):
@@ -238,7 +238,7 @@ def test_so100_outputs_are_the_tip_position_and_an_axis_it_turns():
     result = trace(num, 200, 0.05, 0)
     assert len(result.points) > 50
     oracle = Oracle(SO100, "gripper")
-    limits = {lim.origin.description.split()[1]: (float(lim.lo), float(lim.hi))
+    limits = {lim.subject: (float(lim.lo), float(lim.hi))
               for lim in system.limits}
     singular_points = 0
     for x in result.points[:: max(1, len(result.points) // 200)]:

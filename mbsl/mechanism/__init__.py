@@ -16,15 +16,12 @@ from ..errors import MbslError, Span
 from .model import GROUND, JOINT_VARIABLE, Model, ModelBuilder  # noqa: F401
 from .lowering import Quantity  # noqa: F401
 from .planar import PlanarLowering  # noqa: F401
-from .spatial import SpatialLowering  # noqa: F401
+from .spatial import DIRECTIONS, SpatialLowering  # noqa: F401
 
 #: The lowering of each geometry.
 GEOMETRIES = {"planar": PlanarLowering, "spatial": SpatialLowering}
 
 COORDINATES = ("x", "y", "z")
-#: A spatial body's frame axes in world coordinates: a unit vector each (a 5-DOF arm's tool
-#: axis, a point of the sphere S^2 with 2 freedoms)
-DIRECTIONS = ("x_axis", "y_axis", "z_axis")
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,9 @@ from .lowering import ONE, ZERO, Lowering, Quantity
 from .model import Joint, unit_vector
 
 FRAME = ("u", "v", "w")
-DIRECTIONS = ("x_axis", "y_axis", "z_axis")  # the frame's axes u, v, w as quantities
+#: A spatial body's frame axes u, v, w in world coordinates as quantities: a unit vector
+#: each (a 5-DOF arm's tool axis, a point of the sphere S^2 with 2 freedoms)
+DIRECTIONS = ("x_axis", "y_axis", "z_axis")
 
 
 def rotation(axis, c, s):
@@ -167,7 +169,7 @@ class SpatialLowering(Lowering):
         out = set()
         for key in self.roles:
             base, _, attr = key.partition(".")
-            if attr == "orientation" or attr.endswith("_axis"):
+            if attr == "orientation" or attr in DIRECTIONS:
                 out.add(self.class_of[base])
         return out - self.fixed
 

@@ -23,7 +23,7 @@ from ..algebra import (MAX_MAGNITUDE, is_integer_value, is_zero_value, number_te
                        real_value)
 from ..errors import MbslError, Note, Span, warning
 from ..ir import Angle, Constant, Equation, Limit, Origin, System, Variable, file_stem
-from ..mechanism import GEOMETRIES, GROUND, Mechanism, ModelBuilder, Names
+from ..mechanism import DIRECTIONS, GEOMETRIES, GROUND, Mechanism, ModelBuilder, Names
 from ..mechanism.model import unit_vector
 
 BUILTIN_CONSTANTS = {"pi": sympy.pi, "deg": sympy.pi / 180}
@@ -297,7 +297,7 @@ class _Lowerer:
                 raise MbslError(f"'{q.name}' is an orientation: hold it with 'section "
                                 f"{q.name} = rot(AXIS, ANGLE)'; its axes' components already "
                                 "range over [-1, 1]", q.span)
-            if key.endswith("_axis") and "." in key:
+            if key.partition(".")[2] in DIRECTIONS:
                 raise MbslError(f"'{q.name}' is a direction (a unit vector): its components "
                                 "already range over [-1, 1]", q.span)
             if key.endswith(".angle") or self.mnames.is_angle_joint(key):
@@ -975,7 +975,8 @@ class _Lowerer:
             lo, hi = self.range(st.range, f"the limit on '{st.target.name}'", allow_point=False)
             variable = self.limited_variable(st.target)
             self._limit_within_range(variable, st, lo, hi)
-            return Limit(label, "distance", lo, hi, origin, a_name, b_name, variable=variable)
+            return Limit(label, "distance", lo, hi, origin, a_name, b_name, variable=variable,
+                         subject=self.program.source_of(st.target.span))
         target = st.target
         kind = self.decls.get(target.name, _Decl("", target.span)).kind \
             if isinstance(target, S.Name) else ""
@@ -1006,7 +1007,7 @@ class _Lowerer:
                                 "degrees)", st.range.span)
         terms = tuple((str(a), n) for a, n in coeffs)
         return Limit(label, "angle", lo, hi, origin, a_name, b_name, angle_terms=terms,
-                     shift=shift)
+                     shift=shift, subject=self.program.source_of(target.span))
 
     def resolve_wrt(self, singular, roles):
         if self.options.wrt in (("none",), ("outputs",), ("inputs",)):
