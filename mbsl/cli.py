@@ -509,8 +509,6 @@ def _run_draw(args, reporter: "_Reporter") -> int:
     system = _compile(args, reporter)
     for w in system.warnings:
         reporter.show(w)
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
     from .draw import Geometry, configuration, figure
     from .trace import figure_bytes
     geometry = Geometry(system)
@@ -569,9 +567,6 @@ def _run_trace(args, reporter: "_Reporter") -> int:
         if len(xy) < 2:
             raise MbslError("the system has fewer than two variables to draw; name them with "
                             "--plot X,Y")
-    # small dense matrices: one BLAS thread is fastest (set before numpy loads)
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
     from .numeric import NumericSystem
     from .trace import csv_text, draw, empty_sentence, progress_bar, trace
     num = NumericSystem.from_system(system)
@@ -909,8 +904,6 @@ def _run_compile(args, reporter: _Reporter) -> int:
 def _run_check(args, reporter: _Reporter) -> int:
     from .report import check_report, degeneracy_report
     system = _compile(args, reporter)
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
     numeric, numeric_warnings = degeneracy_report(system)
     sys.stdout.write(check_report(system, numeric, len(numeric_warnings)))
     sys.stdout.flush()  # the report before the warnings on a terminal
