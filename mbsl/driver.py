@@ -45,23 +45,26 @@ def read_bytes(path: str) -> bytes:
 
 
 def read_source(path: str, frontend: Optional[str] = None) -> str:
-    if frontend_for(path, frontend) == "urdf":
+    """A file's text, its size checked before it is read (a huge file is refused in
+    bounded time), decoded as its format does."""
+    kind = frontend_for(path, frontend)
+    if kind == "urdf":
         from .frontend import urdf
         urdf.check_not_xacro(path)
-        urdf.check_size(path)  # before reading: a huge file is refused in bounded time
-    elif frontend_for(path, frontend) == "world":
+        urdf.check_size(path)
+    elif kind == "world":
         from .frontend import world
         world.check_size(path)
-    elif frontend_for(path, frontend) == "cuik":
+    elif kind == "cuik":
         # a generated system can be large: a 1,000-link chain's is about 1 MB
         check_file_size(path, 16 * 2 ** 20, "CUIK")
     else:
         check_file_size(path)
     data = read_bytes(path)
-    if frontend_for(path, frontend) == "cuik":
+    if kind == "cuik":
         from .frontend import cuik
         return cuik.decode(path, data)
-    if frontend_for(path, frontend) == "world":
+    if kind == "world":
         from .frontend import world
         return world.decode(data)
     return decode(path, data)

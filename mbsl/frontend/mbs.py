@@ -635,15 +635,17 @@ def normalize_line_ends(text: str) -> str:
     return _LONE_CR.sub("\n", text) if "\r" in text else text
 
 
-def check_file_size(path: str, limit: int = MAX_SOURCE_BYTES, what: str = "MBSL") -> None:
-    """Refuse a file over limit bytes before reading it (in bounded memory)."""
+def check_file_size(path: str, limit: int = MAX_SOURCE_BYTES, what: str = "MBSL",
+                    why: str = "") -> None:
+    """Refuse a file over limit bytes before reading it (in bounded time and memory): the
+    one size check of every front end (what: its format's name; why: a reason to add)."""
     try:
         size = os.stat(path).st_size
     except OSError:
         return  # reading it reports the problem
     if size > limit:
         raise MbslError(f"the file is {size / 2 ** 20:.1f} MiB ({size} bytes); {what} files over "
-                        f"{limit // 2 ** 20} MiB are refused", file=path)
+                        f"{limit // 2 ** 20} MiB are refused{why}", file=path)
 
 
 def check_size(text: str, file: str) -> None:

@@ -75,14 +75,8 @@ class Element:
 
 def check_size(path: str) -> None:
     """Refuse a file over MAX_BYTES before reading it."""
-    try:
-        size = os.stat(path).st_size
-    except OSError:
-        return  # reading it reports the problem
-    if size > MAX_BYTES:
-        raise MbslError(f"the file is {size / 2 ** 20:.1f} MiB ({size} bytes); URDF files over "
-                        f"{MAX_BYTES // 2 ** 20} MiB are refused (a robot's kinematics "
-                        "takes a few kB)", file=path)
+    from .mbs import check_file_size
+    check_file_size(path, MAX_BYTES, "URDF", " (a robot's kinematics takes a few kB)")
 
 
 def check_not_xacro(path: str) -> None:

@@ -828,13 +828,9 @@ def decode(data: bytes) -> str:
 
 
 def check_size(path: str) -> None:
-    try:
-        size = os.stat(path).st_size
-    except OSError:
-        return
-    if size > MAX_BYTES:
-        raise MbslError(f"the file is {size} bytes; .world files over {MAX_BYTES // 2 ** 20} "
-                        "MiB are refused", file=path)
+    """Refuse a file over MAX_BYTES before reading it."""
+    from .mbs import check_file_size
+    check_file_size(path, MAX_BYTES, ".world")
 
 
 def import_text(text: str, file: str, roles: Optional[dict] = None,
