@@ -71,17 +71,15 @@ class CuikPrinter(StrPrinter):
     def _coefficient(self, coeff: sympy.Expr) -> tuple[int, list[str]]:
         """(sign, factors) for a coefficient: a number and constant names, or its value."""
         number, factors = sympy.Integer(1), []
-        symbolic = True
-        for f in sympy.Mul.make_args(coeff):
-            base, exp = f.as_base_exp()
-            if f.is_number:
-                number *= f
-            elif base.is_Symbol and base.name in self.constants and exp.is_Integer and exp > 0:
-                factors.append((base.name, int(exp)))
-            else:
-                symbolic = False
-        if not symbolic:
-            number, factors = coeff.xreplace(self.values), []
+        if self._named(coeff):
+            for f in sympy.Mul.make_args(coeff):
+                base, exp = f.as_base_exp()
+                if f.is_number:
+                    number *= f
+                else:
+                    factors.append((base.name, int(exp)))
+        else:
+            number = coeff.xreplace(self.values)
         if not number.is_Rational:
             value = float(sympy.N(number, 30))
             sign = -1 if value < 0 else 1
@@ -95,7 +93,7 @@ class CuikPrinter(StrPrinter):
 
     def _named(self, coeff: sympy.Expr) -> bool:
         """Whether a coefficient prints by name: a number times positive integer powers
-        of constants (see _coefficient)."""
+        of constants (else _coefficient prints its value)."""
         for f in sympy.Mul.make_args(coeff):
             base, exp = f.as_base_exp()
             if f.is_number:
@@ -182,7 +180,6 @@ class CuikPrinter(StrPrinter):
         split = [(self._term_key(monomial), number * key[1], monomial)
                  for key, (number, monomial) in merged.items() if self._is_nonzero(number)]
         for total, parts, monomial in valued.values():
-            total = sympy.nsimplify(total) if total.is_Rational else total
             if self._is_nonzero(total) and not _cancels(total, parts):
                 split.append((self._term_key(monomial), total, monomial))
         # by monomial; SymPy's sort key of the coefficient breaks ties (computed for those only)
