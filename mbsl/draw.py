@@ -127,7 +127,7 @@ class Geometry:
         for name, kind, a, b in drawing["joints"]:
             j = model.joint(name)
             direction = None
-            if kind == "prismatic" or (kind == "revolute" and name in drawing["directions"]):
+            if name in drawing["directions"]:  # prismatic, and spatial revolute, joints
                 direction = pair(drawing["directions"][name])
             self._joints.append((name, kind, pair(a), pair(b), direction,
                                  j.first.body, j.second.body))
