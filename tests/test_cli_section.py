@@ -104,6 +104,39 @@ def test_the_flag_changes_the_output(mbslc, monkeypatch, tmp_path):
                         "multiplier)\n% section P.x = 3 (--section 1)\nP_x - 3 = 0;\n")
 
 
+@pytest.mark.parametrize("flag, statement", [
+    ("platform.z = 1.2", "section platform.z = 1\n"),
+    ("2*platform.z = 2.4", "section platform.z = 1\n"),
+    ("platform.orientation = rot(y, 10*deg)", "section platform.orientation = rot(x, 40*deg)\n"),
+])
+def test_a_flag_replaces_the_files_section_on_its_quantity(mbslc, monkeypatch, tmp_path, flag,
+                                                            statement):
+    """A flag that cuts what a section of the file already cuts replaces that section, with a
+    note naming both: the system is the file with its statement removed and the flag's
+    appended (before, the two cuts together left nothing, or the second hold was refused)."""
+    source = (EXAMPLES / "gough_stewart.mbs").read_text(encoding="utf-8")
+    assert statement in source
+    line = source[:source.index(statement)].count("\n") + 1
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    (a / "gough_stewart.mbs").write_text(source, encoding="utf-8")
+    # b: the statement blanked (line numbers kept), the flag's text appended
+    appended = source.replace(statement, "\n") + f"section {flag}\n"
+    (b / "gough_stewart.mbs").write_text(appended, encoding="utf-8")
+    last = appended.count("\n")
+    monkeypatch.chdir(a)
+    code, out, err = mbslc("gough_stewart.mbs", "--section", flag)
+    assert code == 0, err
+    assert err.startswith("--section 1:1:1: note: this replaces the file's ")
+    assert f"gough_stewart.mbs:{line}:9: note: the file's section is here" in err
+    monkeypatch.chdir(b)
+    code_b, out_b, err_b = mbslc("gough_stewart.mbs")
+    assert (code_b, err_b) == (0, "")
+    assert out == _as_flags(out_b, [last])
+    assert out.count("% section ") == 2  # the other section of the file stays
+
+
 # -------------------------------------------------------------------- check
 
 @pytest.mark.parametrize("name, sections, strip", [
@@ -301,15 +334,16 @@ you mean 'P.x'?
     1 | d = 2*a
       | ^~~~~~~
 """),
-    # a section the file already has (up to a factor)
-    ("elbow_arm.mbs", ["2*P.z = 1"], """\
---section 1:1:1: error: this section repeats an earlier one (the same equation up to a factor): \
+    # a section an earlier flag gives (up to a factor; one that repeats the file's own
+    # replaces it: test_a_flag_replaces_the_files_section_on_its_quantity)
+    ("elbow_arm.mbs", ["P.z = 0.7", "2*P.z = 1.4"], """\
+--section 2:1:1: error: this section repeats an earlier one (the same equation up to a factor): \
 the same cut twice would lower the expected dimension once too often; give it once
-    1 | 2*P.z = 1
+    1 | 2*P.z = 1.4
+      | ^~~~~~~~~~~
+--section 1:1:1: note: the earlier section is here
+    1 | P.z = 0.7
       | ^~~~~~~~~
-elbow_arm.mbs:16:9: note: the earlier section is here
-   16 | section P.z = 0.5
-      |         ^~~~~~~~~
 """),
     # a section given twice
     ("three_r_joints.mbs", ["P.x = 3", "P.x = 3"], """\
@@ -328,15 +362,26 @@ its angle, platform.angle
     1 | platform.orientation = rot(z, 30*deg)
       | ^~~~~~~~~~~~~~~~~~~~
 """),
-    # a second hold of an orientation the file already holds
-    ("gough_stewart.mbs", ["platform.orientation = rot(y, 10*deg)"], """\
---section 1:1:1: error: the orientation of body 'platform' is held a second time: one \
+    # a second hold of an orientation: two flags (a flag replaces the file's own hold)
+    ("gough_stewart.mbs", ["platform.orientation = rot(y, 10*deg)",
+                           "platform.orientation = rot(x, 5*deg)"], """\
+--section 2:1:1: error: the orientation of body 'platform' is held a second time: one \
 orientation section per body
+    1 | platform.orientation = rot(x, 5*deg)
+      | ^~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~
+--section 1:1:1: note: it is held here
     1 | platform.orientation = rot(y, 10*deg)
       | ^~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~
-gough_stewart.mbs:32:9: note: it is held here
-   32 | section platform.orientation = rot(x, 40*deg)
-      |         ^~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~~
+"""),
+    # one quantity cut at two values: nothing is left
+    ("gough_stewart.mbs", ["platform.z = 0.9", "2*platform.z = 2.2"], """\
+--section 2:1:1: error: this section holds '2*platform.z' a second time, at another value: no \
+configuration is on both cuts; give one
+    1 | 2*platform.z = 2.2
+      | ^~~~~~~~~~~~~~~~~~
+--section 1:1:1: note: the earlier section is here
+    1 | platform.z = 0.9
+      | ^~~~~~~~~~~~~~~~
 """),
     # an orientation in a file of equations
     ("five_bar.mbs", ["B.orientation = identity"], """\

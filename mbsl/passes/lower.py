@@ -21,7 +21,7 @@ import sympy
 from .. import syntax as S
 from ..algebra import (MAX_MAGNITUDE, is_integer_value, is_zero_value, number_text, power_size,
                        real_value)
-from ..errors import MbslError, Note, Span, warning
+from ..errors import Diagnostic, MbslError, Note, Span, warning
 from ..ir import Angle, Constant, Equation, Limit, Origin, System, Variable, file_stem
 from ..mechanism import DIRECTIONS, GEOMETRIES, GROUND, Mechanism, ModelBuilder, Names
 from ..mechanism.model import unit_vector
@@ -85,6 +85,7 @@ class _Lowerer:
         self.as_names: set[str] = set()
         self.section_halves: list = []  # (variable, positive half?, span): angle sections
         self.held_orientations: dict = {}  # orientation class -> (body, span) of its section
+        self.section_subjects: dict = {}  # what a section holds (see _section_subject) -> span
 
     # ----------------------------------------------------------------- names
     def declare(self, ident: S.Ident, kind: str, detail: str = "", index: int = 0):
@@ -445,19 +446,66 @@ class _Lowerer:
             out.extend(q.variables)
         return out
 
-    def add_section(self, st: S.SectionItem, equations: list[Equation]) -> None:
-        """Keep a section's equations, refusing one that repeats an earlier section: the same
-        cut twice cuts once, but counted twice it would lower the expected dimension below
-        the set's (and --section may repeat what the file already says)."""
+    def add_section(self, st: S.SectionItem) -> None:
+        """Lower a section and keep its equations. A --section on a quantity a section of the
+        file already holds replaces the file's (a note says so): that is what a user who cuts
+        elsewhere means, and what a sweep of sections needs. Two sections of one origin on
+        the same quantity are refused: the same cut twice cuts once, but counted twice it
+        would lower the expected dimension below the set's; at two values nothing is left."""
+        subject = self._section_subject(st)
+        earlier = self.section_subjects.get(subject) if subject is not None else None
+        if earlier is not None and st.span.on_command_line and not earlier.on_command_line:
+            self._drop_section(earlier)
+            what = self.program.source_of(st.lhs.span)
+            self.warnings.append(Diagnostic(
+                "note", f"this replaces the file's section on '{what}' "
+                f"('section {self.program.source_of(earlier)}')", st.span,
+                (Note("the file's section is here", earlier),)))
+            earlier = None
+        equations = self.section(st)
         for e in equations:
-            for earlier in self.sections:
-                if _same_cut(e.expr, earlier.expr, self.const_values):
+            for prior in self.sections:
+                if _same_cut(e.expr, prior.expr, self.const_values):
                     raise MbslError("this section repeats an earlier one (the same equation up "
                                     "to a factor): the same cut twice would lower the "
                                     "expected dimension once too often; give it once",
                                     st.span, [Note("the earlier section is here",
-                                                   earlier.origin.span)])
+                                                   prior.origin.span)])
+        if earlier is not None:
+            raise MbslError(f"this section holds '{self.program.source_of(st.lhs.span)}' a "
+                            "second time, at another value: no configuration is on both "
+                            "cuts; give one", st.span,
+                            [Note("the earlier section is here", earlier)])
+        if subject is not None:
+            self.section_subjects[subject] = st.span
         self.sections.extend(equations)
+
+    def _section_subject(self, st: S.SectionItem):
+        """What a section holds, comparable between sections: a body's orientation (its
+        class), an angle (its cosine and sine), else the left side as an expression."""
+        if isinstance(st.rhs, S.Rotation):
+            return None  # held_orientations compares orientations (_orientation_section)
+        if isinstance(st.lhs, S.Name):
+            name = st.lhs.name
+            if self.mechanism is not None and ("." in name or self.mnames.is_element(name)):
+                key = self.mnames.key(name, st.lhs.span, self.file)
+                q = self.mechanism.quantities.get(key)
+                if q is not None and q.kind == "angle":
+                    return ("angle",) + tuple(q.variables)
+            elif name in self.angles and self.decls.get(name, _Decl("", st.span)).kind == "angle":
+                return ("angle", self.angles[name].cos, self.angles[name].sin)
+        lhs = sympy.expand(self.lower(st.lhs, "eq").xreplace(self.const_values))
+        _, monic = sympy.factor_terms(lhs).as_coeff_Mul()  # 2*P.z holds what P.z holds
+        return ("expr", sympy.srepr(monic))
+
+    def _drop_section(self, span: Span) -> None:
+        """Forget the section statement at span: its equations, halved ranges and held
+        orientation."""
+        self.sections = [e for e in self.sections if e.origin.span != span]
+        self.section_halves = [h for h in self.section_halves if h[2] != span]
+        self.held_orientations = {c: held for c, held in self.held_orientations.items()
+                                  if held[1] != span}
+        self.section_subjects = {k: s for k, s in self.section_subjects.items() if s != span}
 
     def section(self, st: S.SectionItem) -> list[Equation]:
         origin = Origin("section", "section " + self.program.source_of(st.span), st.span)
@@ -514,6 +562,13 @@ class _Lowerer:
         r0 = rotation_of(factors)
         equations, halves = self.lowering.orientation_section(base, r0, origin, lhs.span)
         cls = self.lowering.class_of[base]
+        held = self.held_orientations.get(cls)
+        if held is not None and st.span.on_command_line and not held[1].on_command_line:
+            self._drop_section(held[1])  # a --section replaces the file's, as in add_section
+            self.warnings.append(Diagnostic(
+                "note", f"this replaces the file's orientation section on '{held[0]}' "
+                f"('section {self.program.source_of(held[1])}')", st.span,
+                (Note("the file's section is here", held[1]),)))
         if cls in self.held_orientations:
             # a second hold is 3 more equations on 3 freedoms already used: a contradiction
             # or a dependent cut, and the expected dimension 3 too low either way
@@ -863,7 +918,7 @@ class _Lowerer:
                 _refuse_second_limit(limit, limits, self.program.source_of(st.target.span))
                 limits.append(limit)
             elif isinstance(st, S.SectionItem):
-                self.add_section(st, self.section(st))
+                self.add_section(st)
         if not equations and self.mechanism is None:
             raise MbslError("the file has no 'eq' statement: there is no system to compile",
                             Span.point(self.file, 1, 1))
@@ -1174,7 +1229,7 @@ def sections_of_system(system: System, items, sources=()) -> System:
         low.add_variable(v)
     low.sections = list(system.sections)
     for st in items:
-        low.add_section(st, low.section(st))
+        low.add_section(st)
     return system.replace(sections=tuple(low.sections))
 
 
