@@ -7,6 +7,7 @@
     mbslc draw FILE [-o picture.png] [--at points.csv [--row K]]
     mbslc sol FILE.sol [--plot X,Y] [-o boxes.png] [--csv boxes.csv] [--partial]
     mbslc solve FILE [--sigma S] [--cuik PATH] [--keep DIR] [-o boxes.png] [--csv boxes.csv]
+    mbslc sweep FILE --section 'P.z = 0.8:1.6:9' [--section ...] [--workers N] [--solve] ...
 
 Exit status: 0 on success, 1 for an error in the input (drawn with its
 location), 2 for a usage error. The CLI catches :class:`MbslError` only.
@@ -29,7 +30,7 @@ from .errors import Diagnostic, MbslError, render, warning
 # SymPy, Lark and Jinja2 are imported where they are needed (the compiler,
 # the target registry), not here: `mbslc --version` starts without them.
 
-SUBCOMMANDS = ("check", "trace", "sol", "solve", "draw", "import")
+SUBCOMMANDS = ("check", "trace", "sol", "solve", "draw", "import", "sweep")
 
 DESCRIPTION = """\
 Compile a mechanism description (.mbs) into the equations of its
@@ -98,7 +99,15 @@ def _check_output_names(args, parser: argparse.ArgumentParser) -> None:
                             file=args.file)
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+SECTION_HELP = ("cut the singularity set as 'section EXPR = EXPR' at the end of the "
+                "file would (after the rank conditions, never differentiated; it replaces a "
+                "section of the file on the same quantity); repeatable, several "
+                "comma-separated equations allowed, as --section 'P.z = 0.5' or --section "
+                "'B.orientation = rot(x, 40*deg)'; for a .cuik file, over its variables and "
+                "constants")
+
+
+def _common(p: argparse.ArgumentParser, section_help: str = SECTION_HELP) -> None:
     p.add_argument("file", metavar="FILE",
                    help="the mechanism description (.mbs), a CUIK system (.cuik) to add "
                         "singularity conditions to, a robot's URDF file (.urdf) or a CuikSuite "
@@ -117,11 +126,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="eliminate the variables a limit defines explicitly (l = m + h*s, and "
                         "the cosine of a limited angle); never a variable of interest")
     p.add_argument("--section", action="append", default=[], metavar="'EXPR = EXPR'",
-                   help="cut the singularity set as 'section EXPR = EXPR' at the end of the "
-                        "file would (after the rank conditions, never differentiated); "
-                        "repeatable, several comma-separated equations allowed, as "
-                        "--section 'P.z = 0.5' or --section 'B.orientation = rot(x, 40*deg)'; "
-                        "for a .cuik file, over its variables and constants")
+                   help=section_help)
 
 
 def _role_options(p: argparse.ArgumentParser) -> None:
@@ -306,6 +311,43 @@ def _plot_name(system, name: str, angles: dict) -> str:
     return name
 
 
+def _plot_pair(system, plot) -> tuple[tuple[str, str], dict]:
+    """The two variables (or angles) of a trace picture, --plot's or by default the first
+    two variables of interest, then the others; and the angles {name: (cos, sin)}."""
+    names = system.variable_names()
+    angles = {a.name: (a.cos, a.sin) for a in system.angles
+              if a.cos in names and a.sin in names}
+    if plot is not None:
+        xy = tuple(plot)
+        if len(xy) != 2:
+            raise MbslError(f"--plot takes two names, X,Y; got {len(xy)}")
+        xy = tuple(_plot_name(system, n, angles) for n in xy)
+        for n in xy:
+            if n not in names and n not in angles:
+                raise MbslError(f"--plot: '{n}' is not a variable of the system; its variables "
+                                "are " + ", ".join(names))
+        return xy, angles
+    # an angle whose cosine and sine are both listed counts once, drawn in radians
+    kinds = {v.name: v.kind for v in system.variables}
+    order = _angle_items(angles, list(system.wrt or ())) + _angle_items(
+        angles, [n for n in names if kinds[n] not in ("multiplier", "aux")])
+    xy = tuple(dict.fromkeys(order))[:2]
+    if len(xy) < 2:
+        raise MbslError("the system has fewer than two variables to draw; name them with "
+                        "--plot X,Y")
+    return xy, angles
+
+
+def _trace_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--points", type=int, default=200, metavar="N",
+                   help="number of random seeds (default 200)")
+    p.add_argument("--step", type=float, default=0.05, metavar="H",
+                   help="continuation step, arc length in the space of all variables, hence at "
+                        "most H in any projection (default 0.05, CUIK's default SIGMA)")
+    p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0): runs with "
+                   "the same seed give the same points")
+
+
 def trace_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="mbslc trace",
@@ -320,13 +362,7 @@ def trace_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="PICTURE",
                    help="write the picture (.png, .svg or .pdf, by extension)")
     p.add_argument("--csv", metavar="FILE", help="write every point, with all variables")
-    p.add_argument("--points", type=int, default=200, metavar="N",
-                   help="number of random seeds (default 200)")
-    p.add_argument("--step", type=float, default=0.05, metavar="H",
-                   help="continuation step, arc length in the space of all variables, hence at "
-                        "most H in any projection (default 0.05, CUIK's default SIGMA)")
-    p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0): runs with "
-                   "the same seed give the same points")
+    _trace_options(p)
     p.add_argument("--quiet", "-q", action="store_true",
                    help="no progress bar (the summary line is still printed)")
     p.add_argument("--compare", metavar="FILE.sol",
@@ -404,6 +440,184 @@ def solve_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", "-q", action="store_true",
                    help="no progress while the solver runs (the summary line is still printed)")
     return p
+
+
+def sweep_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="mbslc sweep",
+        description="Trace (or solve with CUIK) a family of sections of FILE's singularity "
+                    "set on a Dask cluster, then write one CSV of every point with the "
+                    "sections' values as columns, and one picture of the sections (small "
+                    "multiples, or overlaid in 3-D where the swept quantity is a "
+                    "coordinate). Each section's result is cached: a sweep stopped (Ctrl-C) "
+                    "and run again computes only the sections it lacks.")
+    _common(p, section_help="a swept section, QUANTITY = VALUES: one value, a list 'a, b, c' "
+                            "or a range 'start:stop:count' (both ends included), as "
+                            "'platform.z = 0.8:1.6:9'; a range may stand inside the right side, "
+                            "as 'platform.orientation = rot(x, 0:20*deg:3)'. Several flags "
+                            "form the grid, the first slowest; each section replaces the "
+                            "file's own on the same quantity (as --section does)")
+    p.add_argument("--solve", action="store_true",
+                   help="run the CUIK solver on each section instead of trace (its boxes' "
+                        "centres are the points)")
+    p.add_argument("--sigma", type=float, default=0.05, metavar="S",
+                   help="--solve: SIGMA, the size of CUIK's boxes (default 0.05)")
+    p.add_argument("--cuik", metavar="PATH",
+                   help=f"--solve: the cuik binary, a path the workers can run (default: "
+                        f"${_solve().ENV_VAR}, else 'cuik' on PATH)")
+    _trace_options(p)
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes of the local Dask cluster (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on an existing Dask cluster, its scheduler at ADDRESS "
+                        "(tcp://host:8786); its workers need mbsl installed")
+    p.add_argument("--plot", type=_wrt_list, metavar="X,Y",
+                   help="the two variables of the pictures (default as mbslc trace)")
+    p.add_argument("-o", "--output", metavar="PICTURE",
+                   help="the picture (.png, .svg or .pdf); default NAME_sweep.png in the "
+                        "current folder")
+    p.add_argument("--csv", metavar="FILE",
+                   help="every point: section, the swept values, component, curve, then "
+                        "every variable; default NAME_sweep.csv in the current folder")
+    p.add_argument("--layout", choices=("auto", "grid", "3d"), default="auto",
+                   help="the picture: small multiples (grid), the sections overlaid in 3-D "
+                        "at their values (3d: one swept quantity), or 3d where the swept "
+                        "quantity is a coordinate of the points (auto, the default)")
+    p.add_argument("--cache", metavar="DIR",
+                   help="the folder of cached section results (default "
+                        "$XDG_CACHE_HOME/mbslc/sweep, else ~/.cache/mbslc/sweep)")
+    p.add_argument("--no-cache", dest="no_cache", action="store_true",
+                   help="compute every section; read and write no cache")
+    p.add_argument("--quiet", "-q", action="store_true",
+                   help="no progress bar (the summary and failures are still printed)")
+    return p
+
+
+def _run_sweep(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> int:
+    import copy
+    import time
+    from . import sweep
+    if not args.section:
+        parser.error("give at least one --section 'QUANTITY = VALUES' to sweep, as "
+                     "--section 'platform.z = 0.8:1.6:9'")
+    if args.points < 1:
+        raise MbslError(f"--points must be at least 1, got {args.points}")
+    if not args.step > 0:
+        raise MbslError(f"--step must be positive, got {args.step}")
+    if not (args.sigma > 0 and math.isfinite(args.sigma)):
+        raise MbslError(f"--sigma must be a positive finite number, got {args.sigma}")
+    if args.workers is not None and args.workers < 1:
+        raise MbslError(f"--workers must be at least 1, got {args.workers}")
+    if args.workers is not None and args.scheduler is not None:
+        parser.error("--workers sizes the local cluster; --scheduler names an existing one: "
+                     "choose one")
+    cuik = None
+    if args.solve:
+        try:
+            cuik = os.path.abspath(_solve().find_cuik(args.cuik))
+        except _solve().CuikNotFound as exc:
+            parser.error(str(exc))
+    stem = _safe_stem(args.file)
+    if args.output is None:
+        args.output = f"{stem}_sweep.png"
+    if args.csv is None:
+        args.csv = f"{stem}_sweep.csv"
+    fmt = _check_outputs(args)
+    _check_output_names(args, parser)
+    start = time.monotonic()
+    plain = copy.copy(args)
+    plain.section = []
+    base = _compile(plain, reporter)  # the file itself: its errors first, located
+    for w in base.warnings:
+        reporter.show(w)
+    from .frontend.mbs import section_file
+    axes = []
+    for index, text in enumerate(args.section, 1):
+        reporter.sources[section_file(index)] = text
+        axes.append(sweep.parse_axis(text, index, base, section_file(index)))
+    xy, angles = _plot_pair(base, args.plot)
+    from .driver import read_source
+    text = read_source(args.file, args.frontend)
+    cells = sweep.grid(axes)
+    jobs = [sweep.Job(text, args.file, args.frontend, args.base, args.tip, args.wrt,
+                      args.simplify, tuple(args.outputs), tuple(args.inputs),
+                      tuple(a.sections[k] for a, k in zip(axes, cell)),
+                      "solve" if args.solve else "trace", args.points, args.step, args.seed,
+                      args.sigma, cuik) for cell in cells]
+    digest = sweep.system_digest(base)
+    keys = [sweep.job_key(digest, job) for job in jobs]
+    folder = None if args.no_cache else (args.cache or sweep.default_cache())
+    cache = sweep.Cache(folder)
+    results: list = [None] * len(jobs)
+    cached = [False] * len(jobs)
+    shape = " x ".join(str(len(a.sections)) for a in axes if len(a.sections) > 1) or "1"
+    todo = sum(1 for k in dict.fromkeys(keys) if cache.load(k) is None)
+    client = cluster = None
+    bar = None
+    try:
+        if todo:
+            client, cluster, link = sweep.connect(args.workers, args.scheduler)
+            workers = len(client.scheduler_info().get("workers", {}))
+            where = (f"the local Dask cluster ({workers} worker process"
+                     f"{'es' if workers != 1 else ''})" if cluster is not None
+                     else f"the Dask cluster at {args.scheduler} ({workers} workers)")
+            sys.stderr.write(f"mbslc sweep: {len(jobs)} sections ({shape}), {todo} to "
+                             f"compute on {where}" + (f"; dashboard: {link}" if link else "")
+                             + "\n")
+        if not args.quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+            bar = tqdm(total=len(jobs), desc="sections", unit="section", leave=False,
+                       file=sys.stderr, dynamic_ncols=True)
+
+        def done(i: int, result: dict, from_cache: bool) -> None:
+            results[i] = result
+            cached[i] = from_cache
+            if bar is not None:
+                bar.update(1)
+
+        sweep.run_jobs(client, jobs, keys, cache, done)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+            bar = None
+        have = sum(r is not None and "error" not in r for r in results)
+        sys.stderr.write(f"mbslc sweep: interrupted: {have} of {len(jobs)} sections done"
+                         + (f" (kept in the cache {folder}); run the same command again to "
+                            f"compute the other {len(jobs) - have}" if folder else "")
+                         + "; nothing written\n")
+        return 130
+    finally:
+        if bar is not None:
+            bar.close()
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    failed = [i for i, r in enumerate(results) if r is None or "error" in r]
+    shown = next((r.get("warnings", "") for r in results if r is not None and "error" not in r),
+                 "")
+    if shown:  # the first section's (the others' say the same of their own values)
+        sys.stderr.write(shown)
+    for i in failed:
+        values = ", ".join(jobs[i].sections)
+        sys.stderr.write(f"mbslc sweep: section {i + 1} ({values}) failed:\n"
+                         + (results[i] or {}).get("error", "no result\n"))
+    names = [n for n in (results[next((i for i in range(len(results)) if i not in failed),
+                                      0)] or {}).get("names", base.variable_names())]
+    title = base.name + (" (CUIK)" if args.solve else "")
+    data, layout = sweep.picture(axes, cells, results, xy, angles, title, fmt, args.layout)
+    csv = sweep.csv_text(axes, cells, results, names)
+    _write_outputs([(args.csv, csv.encode("utf-8")), (args.output, data)])
+    n_points = sum(sum(len(p) for p in r["pieces"]) for r in results
+                   if r is not None and "error" not in r)
+    from_cache = sum(cached)
+    sys.stdout.write(
+        f"{base.name}: {len(jobs)} sections ({shape}), {n_points} points; "
+        f"{len(jobs) - from_cache - len(failed)} computed, {from_cache} from the cache"
+        + (f", {len(failed)} failed" if failed else "")
+        + f"; {time.monotonic() - start:.1f} s; wrote {args.csv}, {args.output}"
+        + (" (3-D)" if layout == "3d" else "") + "\n")
+    return 1 if failed else 0
 
 
 def _solve():
@@ -546,27 +760,7 @@ def _run_trace(args, reporter: "_Reporter") -> int:
     if args.draw_n:  # before tracing: a file that cannot be drawn fails at once
         from .draw import Geometry
         Geometry(system)
-    names = system.variable_names()
-    angles = {a.name: (a.cos, a.sin) for a in system.angles
-              if a.cos in names and a.sin in names}
-    if args.plot is not None:
-        xy = tuple(args.plot)
-        if len(xy) != 2:
-            raise MbslError(f"--plot takes two names, X,Y; got {len(xy)}")
-        xy = tuple(_plot_name(system, n, angles) for n in xy)
-        for n in xy:
-            if n not in names and n not in angles:
-                raise MbslError(f"--plot: '{n}' is not a variable of the system; its variables "
-                                "are " + ", ".join(names))
-    else:
-        # an angle whose cosine and sine are both listed counts once, drawn in radians
-        kinds = {v.name: v.kind for v in system.variables}
-        order = _angle_items(angles, list(system.wrt or ())) + _angle_items(
-            angles, [n for n in names if kinds[n] not in ("multiplier", "aux")])
-        xy = tuple(dict.fromkeys(order))[:2]
-        if len(xy) < 2:
-            raise MbslError("the system has fewer than two variables to draw; name them with "
-                            "--plot X,Y")
+    xy, angles = _plot_pair(system, args.plot)
     from .numeric import NumericSystem
     from .trace import csv_text, draw, empty_sentence, progress_bar, trace
     num = NumericSystem.from_system(system)
@@ -1021,8 +1215,8 @@ def _main(argv: Optional[Sequence[str]] = None) -> int:
     if argv and argv[0] in SUBCOMMANDS:
         command = argv[0]
         parser = {"check": check_parser, "trace": trace_parser, "sol": sol_parser,
-                  "solve": solve_parser, "draw": draw_parser,
-                  "import": import_parser}[command]()
+                  "solve": solve_parser, "draw": draw_parser, "import": import_parser,
+                  "sweep": sweep_parser}[command]()
         args = parser.parse_args(argv[1:])
     else:
         options = argv[:argv.index("--")] if "--" in argv else argv
@@ -1049,6 +1243,8 @@ def _main(argv: Optional[Sequence[str]] = None) -> int:
             return _run_solve(args, reporter, parser)
         if command == "draw":
             return _run_draw(args, reporter)
+        if command == "sweep":
+            return _run_sweep(args, reporter, parser)
         return _run_compile(args, reporter)
     except MbslError as err:
         diag = err.diagnostic

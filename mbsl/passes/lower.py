@@ -1213,17 +1213,30 @@ def _same_cut(a: sympy.Expr, b: sympy.Expr, const_values) -> bool:
     return ratio.is_number and not is_zero_value(ratio)
 
 
-def sections_of_system(system: System, items, sources=()) -> System:
-    """Sections of a system no MBSL file describes (a .cuik file's): both sides are
-    expressions over its variables and constants, checked and lowered as the sections of
-    a file of equations; they wait in ``system.sections`` for the sections pass to append
-    them after the rank conditions. sources: (pseudo-file, text) of the items' spans."""
+def _lowerer_over(system: System, items=(), sources=()) -> "_Lowerer":
+    """A lowerer of statements over a compiled system's constants (names kept)."""
     low = _Lowerer(S.Program(system.file, tuple(items), "", tuple(sources)), Options())
     somewhere = Span.point(system.file, 1, 1)
     for c in system.constants:
         low.decls[c.name] = _Decl("const", c.origin.span or somewhere)
         low.defined_consts.add(c.name)
         low.const_values[c.symbol] = c.value
+    return low
+
+
+def constant_of_system(system: System, e: S.Expr, what: str, sources=()) -> sympy.Expr:
+    """A constant expression over a compiled system's constants, which stay symbols (the
+    values of a sweep of sections, mbslc sweep): errors located in e's text."""
+    return _lowerer_over(system, (), sources).constant_expr(e, what)
+
+
+def sections_of_system(system: System, items, sources=()) -> System:
+    """Sections of a system no MBSL file describes (a .cuik file's): both sides are
+    expressions over its variables and constants, checked and lowered as the sections of
+    a file of equations; they wait in ``system.sections`` for the sections pass to append
+    them after the rank conditions. sources: (pseudo-file, text) of the items' spans."""
+    low = _lowerer_over(system, items, sources)
+    somewhere = Span.point(system.file, 1, 1)
     for v in system.variables:
         low.decls[v.name] = _Decl("var", v.origin.span or somewhere)
         low.add_variable(v)

@@ -1,0 +1,613 @@
+"""``mbslc sweep``: a family of sections, each traced (or solved by CUIK) on a Dask cluster.
+
+A sweep flag is a ``--section`` whose value is a list or a range::
+
+    --section 'platform.z = 0.8:1.6:9'                   start:stop:count, both ends in
+    --section 'platform.z = 0.8, 1.2, 1.6'               a list
+    --section 'platform.orientation = rot(x, 0:20*deg:3)'   a range inside the right side
+    --section 'platform.x = 0'                           one value: a fixed cut
+
+Several flags form the grid (their product, the first flag slowest). Each grid
+point is one job: the file compiled with those sections (exactly as ``--section``
+would compile it) and traced (or solved), run as a Dask task; the cluster is a
+``LocalCluster`` of worker processes, or an existing one (``--scheduler``).
+
+Each job's result is cached on disk under a key of the compiled system (the file
+compiled without the sweep's sections, as the json target writes it), the job's
+section texts, what is run on it and the version of mbsl: a sweep stopped and
+run again computes only the sections it does not have. A section that fails
+(its error, located in its own text) is reported with its values; the others go
+on. Dask retries the jobs of a worker that dies.
+
+The layers: :func:`parse_axis` (a flag's text -> values, errors located in the
+flag), :class:`Job` and :func:`run_job` (what a worker runs; plain data in and
+out), :class:`Cache`, :func:`run_jobs` (the cluster), then the CSV and the
+picture.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import os
+import tempfile
+from dataclasses import asdict, dataclass
+from typing import Callable, Optional, Sequence
+
+from .errors import MbslError, Span
+
+#: what a job runs: mbslc trace on the section, or the real CUIK solver
+MODES = ("trace", "solve")
+
+
+# ------------------------------------------------------------------ axes
+@dataclass(frozen=True)
+class Axis:
+    """One sweep flag: the section text of each of its values, and each value's number."""
+
+    index: int  # the flag's position among the --section flags, from 1
+    column: str  # the CSV column of its values
+    sections: tuple[str, ...]  # the section text for each value
+    values: tuple[float, ...]  # each value's number (a constant's, radians for angles)
+    labels: tuple[str, ...]  # each value as shown: its section, or the right side for a
+    # range inside it (rot(x, 30*deg))
+
+
+def _scan(text: str):
+    """(position, character, depth) of the structural characters of text, outside ( )."""
+    depth = 0
+    for i, ch in enumerate(text):
+        if ch in "([":
+            depth += 1
+        elif ch in ")]":
+            depth -= 1
+        if ch in "=,:()[]":
+            yield i, ch, depth
+
+
+def _span(file: str, text: str, start: int, end: int) -> Span:
+    """The span of text[start:end] (lines and columns 1-based)."""
+    line = text.count("\n", 0, start) + 1
+    col = start - (text.rfind("\n", 0, start) + 1) + 1
+    end_line = text.count("\n", 0, end) + 1
+    end_col = end - (text.rfind("\n", 0, end) + 1) + 1
+    return Span(file, line, col, end_line, max(end_col, col + 1 if end_line == line else end_col))
+
+
+def split_axis(text: str, file: str) -> tuple[int, list[tuple[int, int]], str]:
+    """Where a flag's values are: (start of the right side, the value pieces as (start,
+    end) positions, the kind: 'one', 'list' or 'range'). A range start:stop:count may stand
+    anywhere in the right side (rot(x, 0:20*deg:3)); a list is the whole right side."""
+    eqs = [i for i, ch, d in _scan(text) if ch == "=" and d == 0]
+    if not eqs:
+        raise MbslError("'=' is missing: a sweep section is QUANTITY = VALUES, as "
+                        "'platform.z = 0.8:1.6:9'", _span(file, text, 0, max(len(text), 1)))
+    if len(eqs) > 1:
+        raise MbslError("one equation per sweep flag: give each swept quantity its own "
+                        "--section", _span(file, text, eqs[1], eqs[1] + 1))
+    rhs = eqs[0] + 1
+    colons = [(i, d) for i, ch, d in _scan(text) if ch == ":" and i > rhs]
+    if colons:
+        depth = colons[0][1]
+        if len(colons) != 2 or colons[1][1] != depth:
+            where = colons[2][0] if len(colons) > 2 else colons[0][0]
+            raise MbslError("a range is start:stop:count, one per flag", _span(
+                file, text, where, where + 1))
+        # the piece of the right side holding the colons: between the separators around it
+        seps = [(i, ch, d) for i, ch, d in _scan(text) if i > rhs]
+        first, last = colons[0][0], colons[1][0]
+        start = rhs
+        for i, ch, d in seps:
+            if i < first and ((ch == "," and d == depth) or (ch in "([" and d == depth)):
+                start = i + 1
+        end = len(text)
+        for i, ch, d in seps:
+            if i > last and ((ch == "," and d == depth) or (ch in ")]" and d == depth - 1)):
+                end = i
+                break
+        return rhs, [(start, first), (first + 1, last), (last + 1, end)], "range"
+    commas = [i for i, ch, d in _scan(text) if ch == "," and d == 0 and i > rhs]
+    bounds = [rhs] + [c + 1 for c in commas]
+    ends = commas + [len(text)]
+    return rhs, list(zip(bounds, ends)), "list" if commas else "one"
+
+
+def _value_expr(text: str, start: int, end: int, file: str):
+    """The expression text[start:end] parsed alone, its spans where it stands in the flag.
+
+    It is parsed as the section 'v = VALUE' written over the flag's text with everything
+    before the value blanked (newlines kept), so that an error in it is located in the
+    flag as written."""
+    from .frontend.mbs import parse_section
+    piece = text[start:end]
+    if not piece.strip():
+        raise MbslError("a value is missing here", _span(file, text, start, max(end, start + 1)))
+    head = "".join(ch if ch == "\n" else " " for ch in text[:start])
+    line_start = head.rfind("\n") + 1
+    if start - line_start >= 3:
+        head = head[:line_start] + "v =" + head[line_start + 3:]
+    else:  # no room for 'v =' before the value on its line (columns off by 4)
+        head = "v = "
+    items = parse_section(head + piece, file)
+    return items[0].rhs
+
+
+def parse_axis(text: str, index: int, system, file: str) -> Axis:
+    """A sweep flag's values over the compiled system's constants (exact: a range's k-th
+    value is start + k (stop - start) / (count - 1)); errors located in the flag's text."""
+    import sympy
+
+    from .passes.lower import constant_of_system
+    from .targets.mbs import MbsPrinter
+    rhs, pieces, kind = split_axis(text, file)
+    lhs = " ".join(text[:rhs - 1].split())
+    consts = system.constant_values()
+    printer = MbsPrinter({})
+
+    def exact(start: int, end: int, what: str):
+        return constant_of_system(system, _value_expr(text, start, end, file), what)
+
+    if kind == "range":
+        (a0, a1), (b0, b1), (n0, n1) = pieces
+        count_text = text[n0:n1].strip()
+        if not count_text.isdigit() or int(count_text) < 1:
+            raise MbslError(f"the count of a range start:stop:count is a whole number of "
+                            f"values, at least 1, not '{count_text}'",
+                            _span(file, text, n0, max(n1, n0 + 1)))
+        count = int(count_text)
+        if count > 100_000:
+            raise MbslError(f"{count} values in one range: at most 100000",
+                            _span(file, text, n0, n1))
+        lo, hi = exact(a0, a1, "the start of a range"), exact(b0, b1, "the end of a range")
+        exprs = [lo + (hi - lo) * sympy.Rational(k, count - 1) if count > 1 else lo
+                 for k in range(count)]
+        degrees = "deg" in text[a0:b1]  # written in degrees: the values too (30*deg)
+        texts = [_value_text(e, printer, degrees) for e in exprs]
+        before, after = text[:a0].rstrip(" "), text[n1:]
+        gap = "" if before.endswith("(") else " "
+        sections = tuple(before + gap + t + after for t in texts)
+        inner = not (after.strip() == "" and text[rhs:a0].strip() == "")
+        column = " ".join((before + gap + "_" + after).split()) if inner else lhs
+        labels = tuple(" ".join((text[rhs:a0] + gap + t + after).split()) if inner
+                       else f"{lhs} = {t}" for t in texts)
+    else:
+        exprs = [exact(s, e, "a value of the sweep") for s, e in pieces]
+        texts = [" ".join(text[s:e].split()) for s, e in pieces]
+        sections = tuple(f"{lhs} = {t}" for t in texts)
+        labels = sections
+        column = lhs
+    values = tuple(float(sympy.N(e.xreplace(consts), 17)) for e in exprs)
+    return Axis(index, column, sections, values, labels)
+
+
+def _value_text(e, printer, degrees: bool) -> str:
+    """A range's value as MBSL text, exact: 0.9, pi/9, h/2; in degrees (30*deg) where the
+    range was written in degrees and the value is a rational number of them."""
+    import sympy
+    if degrees:
+        q = sympy.nsimplify(e / (sympy.pi / 180))
+        if q.is_Rational:
+            return printer.doprint(q) + "*deg" if q != 0 else "0"
+    return printer.doprint(e)
+
+
+def grid(axes: Sequence[Axis]) -> list[tuple[int, ...]]:
+    """The grid points as indices into each axis's values, the first axis slowest."""
+    return list(itertools.product(*(range(len(a.sections)) for a in axes)))
+
+
+# ------------------------------------------------------------------ jobs
+@dataclass(frozen=True)
+class Job:
+    """What one worker runs: the file's text compiled with the sections, then traced or
+    solved. Plain data, so that it travels to any worker (no path on the client's disk is
+    read there: the text travels)."""
+
+    text: str
+    file: str
+    frontend: Optional[str]
+    base: Optional[str]
+    tip: Optional[str]
+    wrt: Optional[tuple]
+    simplify: bool
+    outputs: tuple
+    inputs: tuple
+    sections: tuple[str, ...]
+    mode: str = "trace"
+    points: int = 200
+    step: float = 0.05
+    seed: int = 0
+    sigma: float = 0.05
+    cuik: Optional[str] = None  # the solver, a path valid on the workers
+
+
+def compile_job(job: Job, reporter=None):
+    """The system of a job, as mbslc FILE --section ... would compile it."""
+    from .driver import compile_text
+    from .frontend.mbs import section_file
+    from .passes import Options
+    if reporter is not None:
+        reporter.sources[job.file] = job.text
+        for k, s in enumerate(job.sections, 1):
+            reporter.sources[section_file(k)] = s
+    options = Options(wrt=job.wrt, simplify=job.simplify, sections=job.sections,
+                      outputs=job.outputs, inputs=job.inputs)
+    return compile_text(job.text, job.file, options, job.frontend, job.base, job.tip,
+                        on_import=None if reporter is None else reporter.imported)
+
+
+def run_job(job: Job) -> dict:
+    """Run one section (on a worker). Returns {"names", "pieces" (list of arrays),
+    "labels", "dimension", "seeds", "converged", "seconds"} or, for a mistake in the input
+    (a section outside a limit, ...), {"error": the diagnostic as mbslc prints it}; with
+    "warnings", the compiler's warnings and notes as mbslc prints them."""
+    import io
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from .cli import _Reporter
+    stream = io.StringIO()
+    reporter = _Reporter(stream)
+    try:
+        system = compile_job(job, reporter)
+        for w in system.warnings:
+            reporter.show(w)
+        warnings = stream.getvalue()
+        stream.seek(0)
+        stream.truncate()
+        result = _solve_job(job, system) if job.mode == "solve" else _trace_job(job, system)
+        result["warnings"] = warnings
+        return result
+    except MbslError as err:
+        reporter.show(err.diagnostic)
+        return {"error": stream.getvalue()}
+
+
+def _trace_job(job: Job, system) -> dict:
+    from .numeric import NumericSystem
+    from .trace import trace
+    num = NumericSystem.from_system(system)
+    if num.m == 0:
+        raise MbslError("the system has no equation to trace")
+    result = trace(num, job.points, job.step, job.seed)
+    return {"names": list(result.names), "pieces": [p.copy() for p in result.pieces],
+            "labels": [int(c) for c in result.labels], "dimension": int(result.dimension),
+            "seeds": int(result.seeds_tried), "converged": int(result.seeds_converged),
+            "seconds": float(result.seconds)}
+
+
+def _solve_job(job: Job, system) -> dict:
+    """The real CUIK on the section: its boxes' centres are the points (one piece each)."""
+    import shutil
+
+    import numpy as np
+
+    from . import solve
+    from .frontend import sol as sol_frontend
+    from .targets import TARGETS, TargetOptions, prepare
+    from .targets.cuik import render_param, safe_names
+    target = TARGETS["cuik"]
+    opts = TargetOptions(sigma=job.sigma, source_name=os.path.basename(job.file))
+    folder = tempfile.mkdtemp(prefix="mbslc-sweep-")
+    try:
+        for name, text in (("section.cuik", target.render(prepare(system, target), opts)),
+                           ("section.param", render_param(system, opts))):
+            with open(os.path.join(folder, name), "w", encoding="utf-8") as f:
+                f.write(text)
+        outcome = solve.run(job.cuik, folder, "section")
+        if outcome.returncode != 0 or not os.path.exists(outcome.sol):
+            tail = solve.log_tail(outcome.log)
+            raise MbslError(f"{job.cuik} exited with status {outcome.returncode} after "
+                            f"{outcome.seconds:.1f} s" + (f": {tail}" if tail else ""))
+        with open(outcome.sol, "rb") as f:
+            sol = sol_frontend.parse(sol_frontend.decode(outcome.sol, f.read()), outcome.sol)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    back = {v: k for k, v in safe_names(system).items()}
+    names = [back.get(n, n) for n in sol.names]
+    pieces = [(np.array(box.lo) + np.array(box.hi))[None, :] / 2 for box in sol.boxes]
+    return {"names": names, "pieces": pieces, "labels": [0] * len(pieces), "dimension": 0,
+            "seeds": 0, "converged": len(pieces), "seconds": float(outcome.seconds)}
+
+
+# ------------------------------------------------------------------ cache
+def system_digest(system) -> str:
+    """A digest of a compiled system: its json rendering (every equation, variable, range
+    and role, in order)."""
+    from .targets import TARGETS, TargetOptions, prepare
+    target = TARGETS["json"]
+    text = target.render(prepare(system, target), TargetOptions(source_name="sweep"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def job_key(digest: str, job: Job) -> str:
+    """The cache key of a job: the compiled system, the sections, what runs on them."""
+    from . import __version__
+    what = {k: v for k, v in asdict(job).items() if k not in ("text", "file")}
+    blob = json.dumps({"mbsl": __version__, "system": digest, **what}, sort_keys=True,
+                      default=list)
+    return hashlib.sha256(blob.encode("utf-8")).hexdigest()
+
+
+def default_cache() -> str:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "mbslc", "sweep")
+
+
+class Cache:
+    """Results on disk, one .npz file per key, written whole (temporary file, rename)."""
+
+    def __init__(self, folder: Optional[str]):
+        self.folder = folder
+
+    def path(self, key: str) -> str:
+        return os.path.join(self.folder, key + ".npz")
+
+    def load(self, key: str) -> Optional[dict]:
+        import numpy as np
+        if self.folder is None or not os.path.isfile(self.path(key)):
+            return None
+        try:
+            with np.load(self.path(key), allow_pickle=False) as data:
+                meta = json.loads(str(data["meta"]))
+                points, piece = data["points"], data["piece"]
+        except (OSError, ValueError, KeyError):
+            return None  # a damaged entry is computed again
+        meta["pieces"] = [points[piece == k] for k in range(len(meta["labels"]))]
+        return meta
+
+    def store(self, key: str, result: dict) -> None:
+        import numpy as np
+        if self.folder is None or "error" in result:
+            return
+        os.makedirs(self.folder, exist_ok=True)
+        pieces = result["pieces"]
+        n = len(result["names"])
+        points = np.vstack(pieces) if pieces else np.zeros((0, n))
+        piece = np.concatenate([np.full(len(p), k) for k, p in enumerate(pieces)]) \
+            if pieces else np.zeros(0, dtype=int)
+        meta = {k: v for k, v in result.items() if k != "pieces"}
+        fd, tmp = tempfile.mkstemp(dir=self.folder, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, points=points, piece=piece, meta=np.array(json.dumps(meta)))
+            os.replace(tmp, self.path(key))
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+
+# ---------------------------------------------------------------- cluster
+def _warm() -> None:
+    """Import what a job needs, once per worker, before the first job (start-up, not
+    sweep time)."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from . import driver, numeric, trace  # noqa: F401
+
+
+def connect(workers: Optional[int], scheduler: Optional[str]):
+    """(client, cluster or None, dashboard link or None): a LocalCluster of worker
+    processes (one thread each: the jobs are CPU-bound Python), or the scheduler at an
+    address."""
+    import logging
+    import signal
+    import threading
+
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as exc:
+        raise MbslError(f"mbslc sweep runs on Dask ({exc.name} is missing): "
+                        "pip install 'mbsl[sweep]'") from None
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise MbslError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
+                            f"({exc})") from None
+        client.run(_warm)
+        return client, None, client.dashboard_link
+    n = workers or os.cpu_count() or 1
+    # Ctrl-C is the client's to handle: the workers ignore SIGINT, inherited from here as
+    # they are spawned (a disposition exec keeps) and set again by the preload at every
+    # start (a restart after a crash spawns from a process that takes SIGINT again)
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) \
+        if threading.current_thread() is threading.main_thread() else None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=logging.ERROR,
+                               preload=["mbsl.sweep_worker"])
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+    client = Client(cluster)
+    client.run(_warm)
+    try:
+        link = cluster.dashboard_link
+    except Exception:  # no dashboard (bokeh missing)
+        link = None
+    return client, cluster, link
+
+
+def run_jobs(client, jobs: Sequence[Job], keys: Sequence[str], cache: Cache,
+             done: Callable[[int, dict, bool], None]) -> None:
+    """Every job's result, from the cache or the cluster: done(index, result, cached) as
+    each arrives (a computed result is cached first). A job whose task fails on the
+    cluster (not a mistake in the input: those are results) gives {"error": ...}."""
+    from distributed import as_completed
+    same: dict[str, list[int]] = {}  # the same job twice in the grid is computed once
+    for i, key in enumerate(keys):
+        same.setdefault(key, []).append(i)
+    futures = {}
+    for key, where in same.items():
+        result = cache.load(key)
+        if result is not None:
+            for i in where:
+                done(i, result, True)
+            continue
+        future = client.submit(run_job, jobs[where[0]], key=f"mbslc-section-{key}",
+                               retries=2, pure=False)
+        futures[future] = key
+    if not futures:
+        return
+    try:
+        for future in as_completed(list(futures)):
+            key = futures[future]
+            try:
+                result = future.result()
+            except Exception as exc:  # the task itself failed (after Dask's retries)
+                result = {"error": f"mbslc: error: the job failed on the cluster: "
+                                   f"{type(exc).__name__}: {exc}\n"}
+            cache.store(key, result)
+            for i in same[key]:
+                done(i, result, False)
+    finally:
+        for future in futures:
+            future.cancel()
+
+
+# ----------------------------------------------------------------- output
+def csv_text(axes: Sequence[Axis], points: Sequence[tuple], results: Sequence[Optional[dict]],
+             names: Sequence[str]) -> str:
+    """Every point of every section: the section's number (1-based, grid order) and its
+    values, then component and curve (as mbslc trace --csv), then the variables."""
+    import csv
+    import io
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["section"] + [a.column for a in axes] + ["component", "curve"] + list(names))
+    for s, (where, result) in enumerate(zip(points, results), start=1):
+        if result is None or "error" in result:
+            continue
+        order = [result["names"].index(n) for n in names]
+        values = [repr(a.values[k]) for a, k in zip(axes, where)]
+        for c, (piece, label) in enumerate(zip(result["pieces"], result["labels"]), start=1):
+            for p in piece:
+                w.writerow([s] + values + [label + 1, c] + [repr(float(p[j])) for j in order])
+    return out.getvalue()
+
+
+def picture(axes: Sequence[Axis], points, results, xy, angles: dict, title: str, fmt: str,
+            layout: str = "auto") -> tuple[bytes, str]:
+    """Small multiples of the sections (a grid: rows the first swept axis, columns the
+    second; one axis: rows of up to 4), the same limits in each; or, where one quantity is
+    swept and it is a coordinate, the sections overlaid in 3-D at their values. Returns the
+    picture and the layout used."""
+    import matplotlib
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from .trace import figure_bytes
+    matplotlib.rcParams["svg.hashsalt"] = "mbsl"
+    swept = [k for k, a in enumerate(axes) if len(a.sections) > 1]
+
+    def column(result, name):
+        pts = np.vstack(result["pieces"])
+        if name in result["names"]:
+            return pts[:, result["names"].index(name)]
+        c, s = angles[name]
+        return np.arctan2(pts[:, result["names"].index(s)], pts[:, result["names"].index(c)])
+
+    def pieces(result):
+        for piece, label in zip(result["pieces"], result["labels"]):
+            one = {"pieces": [piece], "labels": [label], "names": result["names"]}
+            yield column(one, xy[0]), column(one, xy[1]), label
+
+    ok = [(w, r) for w, r in zip(points, results) if r is not None and "error" not in r]
+    colours = matplotlib.colormaps["tab10"].colors
+    if layout == "auto":
+        layout = "grid"
+        if len(swept) == 1:
+            k = swept[0]
+            coord = _coordinate(axes[k], k, ok)
+            if coord is not None and coord not in xy and not any(
+                    coord in angles.get(n, ()) for n in xy):
+                layout = "3d"
+    label = lambda n: n + (" (rad)" if n in angles else "")  # noqa: E731
+    if layout == "3d":
+        k = swept[0] if swept else 0
+        fig = Figure(figsize=(7.2, 6.4), dpi=100)
+        ax = fig.add_subplot(projection="3d")
+        cmap = matplotlib.colormaps["viridis"]
+        n = max(len(axes[k].values) - 1, 1)
+        for where, result in ok:
+            z = axes[k].values[where[k]]
+            colour = cmap(where[k] / n)
+            for u, v, _ in pieces(result):
+                style = "-" if result["dimension"] == 1 and len(u) > 1 else "o"
+                ax.plot(u, v, np.full(len(u), z), style, color=colour, linewidth=1.0,
+                        markersize=2)
+        ax.set_xlabel(label(xy[0]))
+        ax.set_ylabel(label(xy[1]))
+        ax.set_zlabel(axes[k].column)
+        ax.set_title(f"{title}: {len(ok)} of {len(points)} sections")
+        return figure_bytes(fig, fmt), layout
+    if len(swept) >= 2:
+        rows_axis, cols_axis = swept[0], swept[1]
+        nrows, ncols = len(axes[rows_axis].values), len(axes[cols_axis].values)
+        extra = [k for k in swept[2:]]
+        if extra:  # more than two swept: one panel per grid point, rows of up to 4
+            rows_axis = cols_axis = None
+    else:
+        rows_axis = cols_axis = None
+    if rows_axis is None:
+        ncols = min(4, len(points))
+        nrows = -(-len(points) // ncols)
+    size = 2.6
+    fig = Figure(figsize=(size * ncols + 0.6, size * nrows + 0.8), dpi=100)
+    grid_axes = fig.subplots(nrows, ncols, squeeze=False, sharex=True, sharey=True)
+    for s, (where, result) in enumerate(zip(points, results)):
+        if rows_axis is not None:
+            ax = grid_axes[where[rows_axis]][where[cols_axis]]
+        else:
+            ax = grid_axes[s // ncols][s % ncols]
+        if rows_axis is not None:  # the values on the margins: columns above, rows left
+            name = axes[cols_axis].labels[where[cols_axis]] if where[rows_axis] == 0 else ""
+            if where[cols_axis] == 0:
+                ax.annotate(axes[rows_axis].labels[where[rows_axis]], (-0.32, 0.5),
+                            xycoords="axes fraction", rotation=90, ha="center",
+                            va="center", fontsize=8)
+        else:
+            name = "\n".join(a.labels[k] for a, k in zip(axes, where)
+                             if len(a.sections) > 1) or "the section"
+        if result is None or "error" in result:
+            ax.text(0.5, 0.5, "failed" if result is not None else "not computed",
+                    transform=ax.transAxes, ha="center", va="center", color="firebrick")
+        elif not result["pieces"]:
+            ax.text(0.5, 0.5, "no singular\nconfiguration found", transform=ax.transAxes,
+                    ha="center", va="center", fontsize=8)
+        else:
+            for u, v, c in pieces(result):
+                style = "-" if result["dimension"] == 1 and len(u) > 1 else "o"
+                ax.plot(u, v, style, color=colours[c % len(colours)], linewidth=1.0,
+                        markersize=2)
+        ax.set_title(name, fontsize=8)
+        ax.grid(True, linewidth=0.3, alpha=0.5)
+        ax.tick_params(labelsize=7)
+    for s in range(len(points), nrows * ncols):
+        if rows_axis is None:
+            grid_axes[s // ncols][s % ncols].set_visible(False)
+    for ax in grid_axes[-1]:
+        ax.set_xlabel(label(xy[0]), fontsize=8)
+    for row in grid_axes:
+        row[0].set_ylabel(label(xy[1]), fontsize=8)
+    fig.suptitle(f"{title}: {len(ok)} of {len(points)} sections")
+    fig.tight_layout()
+    return figure_bytes(fig, fmt), layout
+
+
+def _coordinate(axis: Axis, k: int, ok) -> Optional[str]:
+    """The variable the swept quantity of axis k is, if it is one: equal to the section's
+    value at every point of every section (platform.z is the variable platform_z)."""
+    import numpy as np
+    found = None
+    for where, result in ok:
+        if not result["pieces"]:
+            continue
+        pts = np.vstack(result["pieces"])
+        value = axis.values[where[k]]
+        same = {n for j, n in enumerate(result["names"])
+                if np.allclose(pts[:, j], value, atol=1e-9, rtol=0)}
+        found = same if found is None else found & same
+        if not found:
+            return None
+    return min(found) if found else None
