@@ -523,7 +523,6 @@ def _run_sweep(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
     if args.csv is None:
         args.csv = f"{stem}_sweep.csv"
     fmt = _check_outputs(args)
-    _check_output_names(args, parser)
     start = time.monotonic()
     plain = copy.copy(args)
     plain.section = []
@@ -539,6 +538,9 @@ def _run_sweep(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
     from .driver import read_source
     text = read_source(args.file, args.frontend)
     cells = sweep.grid(axes)
+    if len(cells) > sweep.MAX_SECTIONS:
+        raise MbslError(f"the grid has {len(cells)} sections: at most {sweep.MAX_SECTIONS} in "
+                        "one sweep (split it into several)")
     jobs = [sweep.Job(text, args.file, args.frontend, args.base, args.tip, args.wrt,
                       args.simplify, tuple(args.outputs), tuple(args.inputs),
                       tuple(a.sections[k] for a, k in zip(axes, cell)),

@@ -39,6 +39,9 @@ from .errors import MbslError, Span
 
 #: what a job runs: mbslc trace on the section, or the real CUIK solver
 MODES = ("trace", "solve")
+#: the most sections one sweep runs (a grid is a product: two flags of 1000 values each
+#: are a million sections, days of work, refused before anything starts)
+MAX_SECTIONS = 100_000
 
 
 # ------------------------------------------------------------------ axes
@@ -156,8 +159,8 @@ def parse_axis(text: str, index: int, system, file: str) -> Axis:
                             f"values, at least 1, not '{count_text}'",
                             _span(file, text, n0, max(n1, n0 + 1)))
         count = int(count_text)
-        if count > 100_000:
-            raise MbslError(f"{count} values in one range: at most 100000",
+        if count > MAX_SECTIONS:
+            raise MbslError(f"{count} values in one range: at most {MAX_SECTIONS}",
                             _span(file, text, n0, n1))
         lo, hi = exact(a0, a1, "the start of a range"), exact(b0, b1, "the end of a range")
         exprs = [lo + (hi - lo) * sympy.Rational(k, count - 1) if count > 1 else lo
