@@ -24,15 +24,11 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLES, ROOT, SOLUTIONS, TESTS
+from conftest import EXAMPLES, SOLUTIONS, TESTS, cuiksuite
 
-distributed = pytest.importorskip("distributed") if not os.environ.get("CI") else \
-    __import__("distributed")
-
-from mbsl import sweep  # noqa: E402
-from mbsl.driver import compile_file  # noqa: E402
-from mbsl.errors import MbslError  # noqa: E402
-from mbsl.passes import Options  # noqa: E402
+from mbsl import sweep
+from mbsl.driver import compile_file
+from mbsl.passes import Options
 
 GS = str(EXAMPLES / "gough_stewart.mbs")
 HEIGHTS = "platform.z = 0.8:1.6:9"
@@ -331,6 +327,19 @@ def test_a_cuik_system_and_a_urdf_robot_sweep_alike(mbslc, cluster, tmp_path):
                            "--scheduler", cluster.scheduler_address)
     assert code == 0, err
     assert "3 sections (3)" in out
+
+
+def test_a_cuiksuite_world_file_sweeps_alike(mbslc, cluster, tmp_path):
+    world = cuiksuite("cuik-world/WSSingularities__3R.world", "WSSingularities/3R.world")
+    code, out, err = mbslc("sweep", str(world), "--wrt", "end_effector.x,end_effector.z",
+                           "--section", "end_effector.x = 2, 4", "--points", "40", "--no-cache",
+                           "-q", "--csv", str(tmp_path / "w.csv"), "-o", str(tmp_path / "w.png"),
+                           "--scheduler", cluster.scheduler_address)
+    assert code == 0, err
+    rows = _rows((tmp_path / "w.csv").read_text())
+    x = rows[0].index("end_effector_x")
+    assert {r[0] for r in rows[1:]} == {"1", "2"}
+    assert all(abs(float(r[x]) - float(r[1])) < 1e-9 for r in rows[1:])
 
 
 def test_solve_runs_the_solver_on_each_section(mbslc, cluster, tmp_path, monkeypatch):
