@@ -33,12 +33,22 @@ class Mechanism:
     class_angles: dict  # body -> (cos, sin) variable names, or None for a fixed orientation
     # what a picture shows, as expressions in the system's variables and constants:
     # {"bodies": {body: [(label, (x, y))]}, "joints": [(name, kind, (x, y), (x, y))],
-    #  "points": [(name, body, (x, y))]}
-    drawing: dict
+    #  "points": [(name, body, (x, y))]}; given as a function computing it, made where it
+    # is first used (only draw and trace --draw use it: a 1000-link chain's picture
+    # coordinates are half a million terms, 48 of the compiler's 65 s)
+    make_drawing: object
     # joint constraints the formulation writes no equation for because the rest of the
     # mechanism implies them identically (joint name, why), in the order found: the
     # Grübler–Kutzbach count removes them, the configuration space does not
     implied: tuple = ()
+
+    @property
+    def drawing(self) -> dict:
+        made = self.__dict__.get("_drawing")
+        if made is None:
+            made = self.make_drawing() if callable(self.make_drawing) else self.make_drawing
+            object.__setattr__(self, "_drawing", made)
+        return made
 
     def variables_of(self, name: str) -> tuple[str, ...]:
         q = self.quantities.get(name)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Callable, Optional
 
 import sympy
 
@@ -58,29 +58,65 @@ class Interval:
 
 @dataclass(frozen=True)
 class Quantity:
-    """What a name of the mechanism stands for in equations and roles."""
+    """What a name of the mechanism stands for in equations and roles.
+
+    ``make``, instead of ``expr``, computes the value where it is first used: a serial
+    chain's coordinates are sums of all the links before them, n^2 / 2 terms for n
+    bodies, and most are never named (a 1000-link chain spent 61 of its 68 s there)."""
 
     kind: str  # "coord", "angle", "distance" or "orientation"
-    expr: sympy.Expr  # coord/distance: the value; angle: a linear combination of angle symbols
+    _expr: Optional[sympy.Expr] = None  # coord/distance: the value; angle: a linear
+    #                                     combination of angle symbols
     variables: tuple[str, ...] = ()  # the emitted variables, where it is one (or several)
+    make: Optional[Callable[[], sympy.Expr]] = field(default=None, repr=False, compare=False)
+
+    @property
+    def expr(self) -> sympy.Expr:
+        if self._expr is None and self.make is not None:  # frozen: set once, here
+            object.__setattr__(self, "_expr", self.make())
+            object.__setattr__(self, "make", None)
+        return self._expr
 
 
 @dataclass
 class Position:
-    """base + Σ scale · R(class) · vector, with base the floating root's variables or 0."""
+    """base + Σ scale · R(class) · vector, with base the floating root's variables or 0.
+
+    A position made by ``plus`` keeps its parent and its own step, and its terms are
+    summed where they are first needed: a serial chain's body n has n terms, and keeping
+    them all for every body was quadratic in time and memory (a 4000-link chain: 450 MB),
+    though only the named points' coordinates are ever summed."""
 
     base: tuple
     root: Optional[str] = None  # the floating root whose variables the base holds
-    terms: dict = field(default_factory=dict)  # (class or None, scale or None) -> [components]
+    _terms: Optional[dict] = None  # (class or None, scale or None) -> [components]
+    parent: Optional["Position"] = field(default=None, repr=False, compare=False)
+    step: Optional[tuple] = field(default=None, repr=False, compare=False)  # (key, vec, sign)
+
+    def __post_init__(self):
+        if self._terms is None and self.parent is None:
+            self._terms = {}
+
+    @property
+    def terms(self) -> dict:
+        if self._terms is None:
+            steps, p = [], self
+            while p._terms is None:
+                steps.append(p.step)
+                p = p.parent
+            terms = dict(p._terms)  # the lists are replaced, never changed in place
+            for key, vec, sign in reversed(steps):
+                cur = terms.get(key, [ZERO] * len(vec))
+                new = [a + sign * b for a, b in zip(cur, vec)]
+                if all(v == 0 for v in new):
+                    terms.pop(key, None)  # a joint end at a body's origin: the origin
+                else:
+                    terms[key] = new
+            self._terms = terms
+        return self._terms
 
     def plus(self, cls, vec, scale=None, sign=1) -> "Position":
-        terms = {k: list(v) for k, v in self.terms.items()}
-        key = (cls, scale)
-        cur = terms.get(key, [ZERO] * len(vec))
-        terms[key] = [a + sign * b for a, b in zip(cur, vec)]
-        if all(v == 0 for v in terms[key]):
-            del terms[key]  # a joint end at a body's origin: the same position as the origin
-        return Position(self.base, self.root, terms)
+        return Position(self.base, self.root, None, self, ((cls, scale), tuple(vec), sign))
 
     def key(self) -> tuple:
         return (tuple(self.base), self.root,
@@ -360,7 +396,7 @@ class Lowering:
         self.emit_variables()
         self.emit_equations()
         self.emit_quantities()
-        self.drawing = self.drawing_geometry()
+        self.drawing = self.drawing_geometry  # made where a picture needs it
         return self
 
     def orientation(self):
@@ -504,15 +540,11 @@ class Lowering:
         """Every quantity's value; the required ones become variables with their equations."""
         m = self.m
         for b in m.bodies[1:]:
-            pos = self.origin_of[b.name]
-            for axis, value, iv in zip(self.axes, self.coords(pos), self.box(pos)):
-                self.coordinate(f"{b.name}.{axis}", value, iv,
-                                Origin("mechanism", f"position of body {b.name}", b.span))
+            self.coordinates(b.name, self.origin_of[b.name],
+                             Origin("mechanism", f"position of body {b.name}", b.span))
         for p in m.points:
-            pos = self.world(p.anchor)
-            for axis, value, iv in zip(self.axes, self.coords(pos), self.box(pos)):
-                self.coordinate(f"{p.name}.{axis}", value, iv,
-                                Origin("mechanism", f"position of point {p.name}", p.span))
+            self.coordinates(p.name, self.world(p.anchor),
+                             Origin("mechanism", f"position of point {p.name}", p.span))
         for j in m.joints:
             if j.kind in ("prismatic", "leg"):
                 self.quantities[j.name] = Quantity("distance", sympy.Symbol(j.name), (j.name,))
@@ -520,6 +552,18 @@ class Lowering:
 
     def orientation_quantities(self):
         raise NotImplementedError
+
+    def coordinates(self, name: str, pos: Position, origin: Origin) -> None:
+        """The coordinates of a body or point: computed now where one is required or the
+        position hangs from a floating root (its own variable may be one), else when first
+        used (Quantity.make)."""
+        names = [f"{name}.{axis}" for axis in self.axes]
+        if pos.root is None and not any(n in self.required for n in names):
+            for k, n in enumerate(names):
+                self.quantities[n] = Quantity("coord", make=lambda k=k: self.coords(pos)[k])
+            return
+        for n, value, iv in zip(names, self.coords(pos), self.box(pos)):
+            self.coordinate(n, value, iv, origin)
 
     def coordinate(self, name: str, value: sympy.Expr, iv: Interval, origin: Origin):
         var = name.replace(".", "_")

@@ -18,6 +18,7 @@ free pose.
 from __future__ import annotations
 
 import difflib
+import functools
 from dataclasses import dataclass
 from typing import Callable, Optional
 
@@ -120,14 +121,22 @@ class Model:
     def dim(self) -> int:
         return 2 if self.geometry == "planar" else 3
 
+    # lookups by name through an index made once (a scan per lookup was quadratic in the
+    # size of the mechanism: a 2000-link chain looks up every joint several times)
+    @functools.cached_property
+    def _index(self) -> dict:
+        return {"body": {b.name: b for b in self.bodies},
+                "joint": {j.name: j for j in self.joints},
+                "point": {p.name: p for p in self.points}}
+
     def body(self, name: str) -> Body:
-        return next(b for b in self.bodies if b.name == name)
+        return self._index["body"][name]
 
     def joint(self, name: str) -> Joint:
-        return next(j for j in self.joints if j.name == name)
+        return self._index["joint"][name]
 
     def point(self, name: str) -> Point:
-        return next(p for p in self.points if p.name == name)
+        return self._index["point"][name]
 
     def has_body(self, name: str) -> bool:
         return any(b.name == name for b in self.bodies)
@@ -408,6 +417,10 @@ class ModelBuilder:
         spherical joints, which add exactly their 3 position equations.
         """
         tree_joints = [j for j in joints.values() if j.kind in TREE_KINDS]
+        at_body: dict[str, list[int]] = {}  # body -> its tree joints, by index, in order
+        for k, j in enumerate(tree_joints):
+            for b in dict.fromkeys(j.bodies):
+                at_body.setdefault(b, []).append(k)
         weight = (lambda j: 1 if j.kind == "spherical" else 0) if self.kind == "spatial" \
             else (lambda j: 0)
         placed = {GROUND}
@@ -421,8 +434,9 @@ class ModelBuilder:
             heap = []  # (weight, discovery order of the placed end, joint index, body)
 
             def offer(b):
-                for k, j in enumerate(tree_joints):
-                    if b in j.bodies and j.name not in in_tree:
+                for k in at_body.get(b, ()):
+                    j = tree_joints[k]
+                    if j.name not in in_tree:
                         heapq.heappush(heap, (weight(j), order[b], k, b))
 
             offer(root)

@@ -104,16 +104,18 @@ class PlanarLowering(Lowering):
                 self.joint_angle[j.name] = j.name
                 self._defined_joint.append(j)
         # name the remaining free classes: after a joint to the ground, else a body
+        to_ground: dict[str, list[Joint]] = {}  # class -> revolute joints from the ground
+        for j in m.joints:
+            if j.kind == "revolute" and self.class_of[j.first.body] == self.fixed_rep():
+                to_ground.setdefault(self.class_of[j.second.body], []).append(j)
         for rep, cls in classes.items():
             if cls.fixed or cls.angle is not None:
                 continue
             if cls.defined_by is None:
                 # J = θ(second) − θ(first): the class's angle is J itself when the class is
                 # J's second body and the first is fixed
-                ground_joint = next((j for j in m.joints if j.kind == "revolute"
-                                     and self.class_of[j.second.body] == rep
-                                     and self.class_of[j.first.body] == self.fixed_rep()
-                                     and j.name not in self.joint_angle), None)
+                ground_joint = next((j for j in to_ground.get(rep, ())
+                                     if j.name not in self.joint_angle), None)
                 if ground_joint is not None:
                     cls.angle = ground_joint.name
                     cls.cos, cls.sin = ground_joint.names or (f"c_{ground_joint.name}",
@@ -162,10 +164,18 @@ class PlanarLowering(Lowering):
         return [c * vx - s * vy, s * vx + c * vy]
 
     # ------------------------------------------------------------ variables
+    def _angle_names(self) -> set:
+        """The names of self.angles, kept in step as it grows (a scan per body was
+        quadratic in a chain's length)."""
+        seen, names = getattr(self, "_angle_name_set", (0, set()))
+        names.update(a.name for a in self.angles[seen:])
+        self._angle_name_set = (len(self.angles), names)
+        return names
+
     def emit_rotation_variables(self, body):
         cls = self.classes[self.class_of[body.name]]
         if self.class_of[body.name] == body.name and not cls.fixed:
-            if not any(a.name == cls.angle for a in self.angles):
+            if cls.angle not in self._angle_names():
                 self.angles.append(Angle(cls.angle, cls.cos, cls.sin, cls.origin,
                                          defined=cls.defined_by is not None))
             self.unit_var(cls.cos, "cos", cls.origin)
