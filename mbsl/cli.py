@@ -276,6 +276,8 @@ def compile_parser() -> argparse.ArgumentParser:
                  "  mbslc solve FILE -o F.png   run the CUIK solver on FILE and draw its boxes\n"
                  "  mbslc import F.urdf -o F.mbs   translate a robot's URDF file into MBSL\n"
                  "  mbslc sol F.sol -o F.png    read CUIK's solution file and draw its boxes\n"
+                 "  mbslc sweep FILE --section 'P.z = 0.8:1.6:9'   a family of sections on "
+                 "Dask (mbsl[sweep])\n"
                  "  mbslc fmt FILE... [--check | -i]   write MBSL files in the canonical layout\n"
                  "  mbslc lsp             the language server, for editors (mbsl[editor])\n")
     return p
