@@ -143,7 +143,8 @@ def draw_boxes(sol: SolutionFile, xy: tuple[str, str], title: str, fmt: str,
                     u, v = np.insert(u, jumps, np.nan), np.insert(v, jumps, np.nan)
             # a curve that moves only in other variables projects onto a point: mark it
             extent = max(np.nanmax(u) - np.nanmin(u), np.nanmax(v) - np.nanmin(v))
-            style = "-" if len(piece) > 1 and extent > 1e-9 else "o"
+            line = len(piece) > 1 and extent > 1e-9 and trace.piece_dimension(k) == 1
+            style = "-" if line else "o"  # a surface's points are a cover, not a path
             ax.plot(u, v, style, color="#e6550d", linewidth=0.8, markersize=3,
                     label="traced" if k == 0 else None)
         if agreement is not None and (~agreement.point_on).any():
@@ -311,9 +312,12 @@ def compare(sol: SolutionFile, trace, num, names: dict, sigma: Optional[float] =
     box_distance = np.full(len(lo), np.inf)
     box_curve = np.full(len(lo), -1)
     if len(lo) and pieces:
-        a = np.vstack([p[:-1] if len(p) > 1 else p for p in pieces])
-        b = np.vstack([p[1:] if len(p) > 1 else p for p in pieces])
-        owner = np.concatenate([np.full(max(len(p) - 1, 1), k) for k, p in enumerate(pieces)])
+        # a surface's points are a cover, not a path: each is a segment of length 0
+        line = [len(p) > 1 and trace.piece_dimension(k) == 1 for k, p in enumerate(pieces)]
+        a = np.vstack([p[:-1] if line[k] else p for k, p in enumerate(pieces)])
+        b = np.vstack([p[1:] if line[k] else p for k, p in enumerate(pieces)])
+        owner = np.concatenate([np.full(len(p) - 1 if line[k] else len(p), k)
+                                for k, p in enumerate(pieces)])
         tree = cKDTree((a + b) / 2)
         centre, half = (lo + hi) / 2, (hi - lo) / 2
         reach = float(half.max()) + float(np.abs(b - a).max(initial=0.0)) / 2

@@ -21,6 +21,7 @@ import re
 import shutil
 import sys
 import tempfile
+from collections import Counter
 from typing import Optional, Sequence
 
 from . import __version__
@@ -568,7 +569,7 @@ def _run_trace(args, reporter: "_Reporter") -> int:
             raise MbslError("the system has fewer than two variables to draw; name them with "
                             "--plot X,Y")
     from .numeric import NumericSystem
-    from .trace import csv_text, draw, empty_sentence, progress_bar, trace
+    from .trace import components_sentence, csv_text, draw, empty_sentence, progress_bar, trace
     num = NumericSystem.from_system(system)
     if num.m == 0:
         raise MbslError("the system has no equation to trace")
@@ -612,13 +613,23 @@ def _run_trace(args, reporter: "_Reporter") -> int:
     n_c = result.n_components
     what = {0: "isolated points", 1: "curves"}.get(result.dimension, "sampled points only")
     d_seen = ", ".join(f"{d}: {k}" for d, k in sorted(result.dimensions.items()))
+    mixed = components_sentence(result)  # components of another dimension than the set's
+    pieces = f"{len(result.pieces)} {'curves' if result.dimension == 1 else 'points'}"
+    if mixed is None:
+        head = (f"{n_c} component{'s' if n_c != 1 else ''}, dimension {result.dimension} "
+                f"({what}; ")
+    else:
+        head = f"{mixed} ("
+        if result.dimension == 1:
+            kinds = Counter(result.piece_dimension(k) for k in range(len(result.pieces)))
+            pieces = " and ".join(
+                f"{n} {({1: 'curve', 2: 'surface'}.get(d, f'piece of dimension {d}'))}"
+                f"{'s' if n != 1 else ''}" for d, n in sorted(kinds.items()))
     sys.stdout.write(
-        f"{system.name}: {len(result.points)} points, {n_c} component{'s' if n_c != 1 else ''}, "
-        f"dimension {result.dimension} ({what}; expected {system.expected_dimension}; "
-        f"observed at the seeds {d_seen}), {len(result.pieces)} "
-        f"{'curves' if result.dimension == 1 else 'points'} from {result.seeds_converged} of "
-        f"{result.seeds_tried} seeds, {result.seconds:.1f} s" + drawn
-        + "".join(f"; wrote {p}" for p, _ in outputs) + "\n")
+        f"{system.name}: {len(result.points)} points, {head}"
+        f"expected {system.expected_dimension}; observed at the seeds {d_seen}), {pieces} "
+        f"from {result.seeds_converged} of {result.seeds_tried} seeds, "
+        f"{result.seconds:.1f} s" + drawn + "".join(f"; wrote {p}" for p, _ in outputs) + "\n")
     if system.limits and result.dimension == 1:
         # the report's method: the set is the singularities and the joints at their limits
         from .trace import causes_sentence, limit_causes
@@ -634,6 +645,18 @@ def _run_trace(args, reporter: "_Reporter") -> int:
     if result.dimension not in (0, 1):
         reporter.show(warning(f"the solution set has dimension {result.dimension}: only the "
                               "sampled points are shown (continuation follows curves only)"))
+    higher = max((d for d in result.component_dimensions().values()
+                  if d > max(result.dimension, system.expected_dimension)), default=None)
+    if higher is not None:
+        on = sum(len(p) for k, p in enumerate(result.pieces)
+                 if result.piece_dimension(k) == higher)
+        reporter.show(warning(
+            f"the set has a component of dimension {higher} ("
+            + ("a surface, " if higher == 2 else "")
+            + f"{on} of the {len(result.points)} points traced), above the expected "
+            f"{system.expected_dimension}: the system is degenerate there (dPhi_z loses two "
+            "or more ranks, or the equations of Phi are dependent: see mbslc check), and "
+            "CUIK must cover it with boxes", system.wrt_span))
     return 0
 
 

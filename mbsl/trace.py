@@ -9,7 +9,10 @@ Pure functions over a :class:`~mbsl.numeric.NumericSystem`:
    slower, more robust) where that fails; a seed is kept when its residual is
    below ``RESIDUAL`` (1e-10) and it lies in every range;
 2. **dimension**: the observed dimension at a seed is n - rank J (numerical
-   rank); the dimension of the set is the most frequent one;
+   rank) where that is 0 or 1; where it is larger it only bounds the dimension
+   (a crossing, a curve along which two equations become dependent), and the
+   set itself is looked at: a smooth patch of that dimension through the seed
+   (observed_dimension). The dimension of the set is the most frequent one;
 3. **continuation** (dimension 1): from each seed not already on a traced
    curve, a predictor-corrector walk in both directions: the tangent spans
    the null space of J (oriented along the previous one, which carries the
@@ -40,10 +43,16 @@ Pure functions over a :class:`~mbsl.numeric.NumericSystem`:
    with three limits reached, is not kept). Random seeds do reach these
    curves; without this they were missing from the picture, though CUIK's
    boxes cover them;
-6. **components**: points joined by consecutive steps, or closer than 1.5 h
-   in the configuration variables (the multipliers left out: ξ and -ξ, or
-   two multipliers at a crossing, are one configuration), are in one
-   component. For dimension 0 the components are the distinct points.
+6. **surfaces** (dimension 1, a seed of observed dimension 2): a piece of the
+   set of higher dimension than its curves (the rotary Delta's self-motion
+   when its arms are free) is covered by points 2 h apart (cover_surface),
+   not walked; each walked piece gets the dimension observed along it;
+7. **components**: pieces of one dimension joined by consecutive steps, or
+   closer than 1.5 h in the configuration variables (3 h for surfaces; the
+   multipliers left out: ξ and -ξ, or two multipliers at a crossing, are one
+   configuration), are in one component: a curve that meets a surface is a
+   component of its own, and each component has one dimension. For dimension
+   0 the components are the distinct points.
 
 The multipliers are those of the rank pass; for an imported system that holds
 its own rank conditions (a .cuik file read with --wrt none), the variables of
@@ -78,10 +87,20 @@ class TraceResult:
     seconds: float = 0.0
     stops: Counter = field(default_factory=Counter)
     dimensions: Counter = field(default_factory=Counter)
+    piece_dimensions: list[int] = field(default_factory=list)  # observed on each piece
 
     @property
     def n_components(self) -> int:
         return len(set(self.labels))
+
+    def component_dimensions(self) -> dict[int, int]:
+        """The dimension observed on each component (label -> dimension); every piece of a
+        component has it (components join pieces of one dimension only)."""
+        dims = self.piece_dimensions or [self.dimension] * len(self.pieces)
+        return {label: d for label, d in zip(self.labels, dims)}
+
+    def piece_dimension(self, k: int) -> int:
+        return self.piece_dimensions[k] if self.piece_dimensions else self.dimension
 
     @property
     def points(self) -> np.ndarray:
@@ -218,7 +237,88 @@ class _Stages:
 
 
 def local_dimension(num: NumericSystem, x: np.ndarray) -> int:
+    """The corank of J at x: the dimension of the set at x where x is a regular point; an
+    upper bound of it elsewhere (see observed_dimension)."""
     return num.n - numeric_rank(num.J(x))
+
+
+PATCH = 1e-2  # the radius of the patch observed_dimension looks for
+
+
+def _patch_point(num: NumericSystem, x: np.ndarray, null: np.ndarray,
+                 v: np.ndarray, h: float) -> Optional[np.ndarray]:
+    """The point y of the set with nullᵀ(y - x) = h·nullᵀv, by Gauss-Newton from x + h v,
+    or None: the point of a k-dimensional patch of the set tangent to the null space of
+    J(x) above x + h v. It exists where the set is a smooth k-dimensional manifold near x
+    (there the null coordinates parametrize it); off a k-dimensional piece (a crossing
+    of curves, a curve along which the rank drops) the target is off the set."""
+    target = null.T @ (x + h * v)
+    y = x + h * v
+    for _ in range(12):
+        g = np.append(num.F(y), null.T @ y - target)
+        if np.max(np.abs(g)) < 1e-13:
+            break
+        A = np.vstack([num.J(y), null.T])
+        try:  # the normal equations (a fifth of lstsq's time), lstsq where they fail
+            dy = np.linalg.solve(A.T @ A, -A.T @ g)
+        except np.linalg.LinAlgError:
+            dy = np.linalg.lstsq(A, -g, rcond=None)[0]
+        y = y + dy
+        if not np.all(np.isfinite(y)):
+            return None
+    g = np.append(num.F(y), null.T @ y - target)
+    if np.max(np.abs(g)) > RESIDUAL or np.linalg.norm(y - x) > 3 * h:
+        return None
+    return y
+
+
+def observed_dimension(num: NumericSystem, x: np.ndarray, tries: int = 4) -> int:
+    """The local dimension of the solution set at the point x, observed.
+
+    The corank k of J(x) (singular values below 1e-8 of the largest) where it is 0 or 1.
+    Where it is 2 or more, k only bounds the dimension from above (a crossing of two
+    curves has corank 2, and so has every point of a curve along which two equations
+    become dependent, as where two joint limits are reached at once); so the set is
+    looked at. k is the dimension where, for `tries` random directions v of the null
+    space, the set has a point above x + PATCH·v in the null coordinates (_patch_point)
+    with the corank still k there: a smooth k-dimensional patch. Where k >= 3 and that
+    fails (a curve meets a surface at x, or two surfaces meet), the points of the set
+    nearest to x + PATCH·v with a corank from 2 to k - 1 are looked at the same way,
+    and the largest dimension found there is x's (x is in the closure of that piece).
+    Failing all, 1: x is on a curve, or a singular point of one. The ranges are not
+    applied (the variety's dimension at x; x is in the ranges). Deterministic: a fixed
+    random stream."""
+    J = num.J(x)
+    _, s, vt = np.linalg.svd(J, full_matrices=True)
+    sv = np.zeros(num.n)
+    sv[:len(s)] = s
+    tol = max(1e-8 * (s[0] if len(s) else 1.0), 1e-12)
+    k = int(np.sum(sv <= tol))
+    if k <= 1:
+        return k
+    h = PATCH * max(1.0, float(np.max(np.abs(x))))
+    rng = np.random.default_rng(7)
+    null = vt[num.n - k:].T
+    with np.errstate(all="ignore"):
+        for _ in range(tries):
+            v = null @ rng.standard_normal(k)
+            v /= np.linalg.norm(v)
+            y = _patch_point(num, x, null, v, h)
+            if y is None or local_dimension(num, y) < k:
+                break
+        else:
+            return k
+        best = 1
+        if k >= 3:
+            for _ in range(2 * tries):
+                v = null @ rng.standard_normal(k)
+                y = newton_polish(num, x + h * v / np.linalg.norm(v), 10)
+                if not (np.all(np.isfinite(y)) and num.residual(y) < RESIDUAL
+                        and np.linalg.norm(y - x) < 3 * h):
+                    continue
+                if 2 <= local_dimension(num, y) < k:
+                    best = max(best, observed_dimension(num, y, tries))
+    return best
 
 
 def canonical(num: NumericSystem, x: np.ndarray) -> np.ndarray:
@@ -576,10 +676,90 @@ def trace_faces(num: NumericSystem, seeds: list, h: float, traced: _Traced,
     return pieces, stops
 
 
+# -------------------------------------------------------------- surfaces
+SURFACE_POINTS = 3000  # at most this many points cover the surfaces of one trace
+
+
+def cover_surface(num: NumericSystem, x0: np.ndarray, h: float, covered: _Traced,
+                  limit: int = SURFACE_POINTS) -> tuple[np.ndarray, bool]:
+    """Points covering the 2-dimensional piece of the set through x0 (observed_dimension
+    2), about h apart, in the ranges: from each point, six predictions at distance h in
+    its tangent plane (the null space of J); each not within h/2 of a point kept is
+    corrected in the tangent coordinates (_patch_point), and kept where it is in the
+    ranges, of corank 2 or more (still on the surface), and farther than 0.7 h from
+    every point kept (and from those of covered: the surfaces already covered).
+    Breadth first, deterministic. (points, complete): complete is False where the limit
+    stopped it."""
+    from scipy.spatial import cKDTree
+
+    kept = np.zeros((max(limit, 1), num.n))
+    kept[0] = x0
+    count = 1
+    frontier = [x0]
+    head = 0
+    angles = np.linspace(0.0, 2 * np.pi, 7)[:-1]
+    tree, in_tree = None, 0  # the points kept, but for the last few, in a k-d tree
+
+    def crowded(y, r) -> bool:
+        nonlocal tree, in_tree
+        if count - in_tree > 64:
+            tree, in_tree = cKDTree(kept[:count]), count
+        recent = kept[in_tree:count] - y
+        return bool(len(recent) and np.min(np.einsum("ij,ij->i", recent, recent)) < r * r) \
+            or (tree is not None and bool(tree.query_ball_point(y, r, return_length=True))) \
+            or covered.near(y, r)
+
+    with np.errstate(all="ignore"):
+        while head < len(frontier) and count < limit:
+            x = frontier[head]
+            head += 1
+            null = np.linalg.svd(num.J(x), full_matrices=True)[2][-2:].T
+            for a in angles:
+                v = null @ np.array([np.cos(a), np.sin(a)])
+                if crowded(x + h * v, 0.5 * h):
+                    continue
+                y = _patch_point(num, x, null, v, h)
+                if y is None or not num.inside(y, INSIDE) or local_dimension(num, y) < 2:
+                    continue
+                y = np.clip(y, num.lo, num.hi)
+                if crowded(y, 0.7 * h):
+                    continue
+                kept[count] = y
+                count += 1
+                frontier.append(y)
+                if count >= limit:
+                    break
+    return kept[:count].copy(), head >= len(frontier)
+
+
+def piece_dimension(num: NumericSystem, piece: np.ndarray, samples: int = 9) -> int:
+    """The dimension observed on a walked piece: 1, or the dimension observed (at up to
+    three of them) where most of `samples` points spread along it have corank 2 or more
+    (a walk on a surface: trace_faces' walks with a variable at its bound may run on
+    one)."""
+    idx = np.unique(np.linspace(0, len(piece) - 1, min(len(piece), samples)).round().astype(int))
+    high = [k for k in idx if local_dimension(num, piece[k]) >= 2]
+    if 2 * len(high) <= len(idx):
+        return 1
+    seen = Counter(observed_dimension(num, piece[k]) for k in high[len(high) // 2:][:3])
+    return max(seen.most_common(), key=lambda item: (item[1], item[0]))[0]
+
+
+def point_dimension(num: NumericSystem, x: np.ndarray) -> int:
+    """The corank of J at x where it is 0 or 1, observed_dimension where it is larger."""
+    k = local_dimension(num, x)
+    return k if k <= 1 else observed_dimension(num, x)
+
+
 # ------------------------------------------------------------ components
-def components(num: NumericSystem, pieces: list, radius: float) -> list[int]:
+def components(num: NumericSystem, pieces: list, radius: float,
+               dims: Optional[list] = None) -> list[int]:
     """Component label of each piece: pieces closer than radius in the configuration
-    variables (multipliers left out) are connected; labels in order of first appearance."""
+    variables (multipliers left out) are connected; if dims (the dimension observed on
+    each piece) is given, only pieces of one dimension (a curve that meets a surface is a
+    component of its own: its points are not the surface's), and surfaces closer than
+    2 radius (their points are 2 h apart, see cover_surface); labels in order of first
+    appearance."""
     if not pieces:
         return []
     from scipy.sparse import coo_matrix
@@ -589,9 +769,18 @@ def components(num: NumericSystem, pieces: list, radius: float) -> list[int]:
     q = [k for k in range(num.n) if k not in set(num.multipliers)] or list(range(num.n))
     points = np.vstack([p[:, q] for p in pieces])
     owner = np.concatenate([np.full(len(p), i) for i, p in enumerate(pieces)])
-    pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
+    dims = None if dims is None else np.asarray(dims, dtype=int)
+    wide = dims is not None and bool(np.any(dims == 2))
+    pairs = cKDTree(points).query_pairs(2 * radius if wide else radius,
+                                        output_type="ndarray")
     pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
     a, b = owner[pairs[:, 0]], owner[pairs[:, 1]]
+    if dims is not None:
+        keep = dims[a] == dims[b]
+        if wide:
+            near = np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1) <= radius
+            keep &= near | (dims[a] == 2)
+        a, b = a[keep], b[keep]
     k = len(pieces)
     graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(k, k))
     _, raw = connected_components(graph, directed=False)
@@ -614,6 +803,7 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     dims: Counter = Counter()
     converged: list[np.ndarray] = []
     face_seeds: list[np.ndarray] = []
+    surface_seeds: list[np.ndarray] = []  # seeds on a piece of observed dimension 2
     dimension: Optional[int] = None
     span = np.where(num.hi > num.lo, num.hi - num.lo, 0.0)
     stages = _Stages(num)
@@ -628,12 +818,15 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     def consider(x: np.ndarray) -> None:
         nonlocal dimension
         converged.append(x)
-        d = local_dimension(num, x)
-        dims[d] += 1
+        d = local_dimension(num, x)  # the corank; the dimension observed is counted
+        seen = d if d <= 1 else observed_dimension(num, x)
+        dims[seen] += 1
         if dimension is None and len(converged) >= 5:
             dimension = dims.most_common(1)[0][0]
-        if d == 2:
+        if d == 2 and seen == 1:  # a curve along which the rank drops (see trace_faces)
             face_seeds.append(x)
+        elif seen == 2:
+            surface_seeds.append(x)
         if dimension != 1 or d != 1 or traced.near(x, step):
             return
         queue = [x]
@@ -709,13 +902,38 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     if dimension != 1:
         pts = distinct(num, converged)
         pieces = [p[None, :] for p in pts]
-        labels = components(num, pieces, DUPLICATE) if dimension == 0 else [0] * len(pieces)
+        piece_dims = [point_dimension(num, p) for p in pts]
         if dimension == 0:
+            labels = components(num, pieces, DUPLICATE, piece_dims)
             labels = list(range(len(pieces))) if len(set(labels)) == len(pieces) else labels
+        else:  # sampled points only: one component per dimension seen
+            order: dict[int, int] = {}
+            labels = [order.setdefault(d, len(order)) for d in piece_dims]
     else:
-        labels = components(num, pieces, 1.5 * step)
+        piece_dims = [piece_dimension(num, p) for p in pieces]
+        surfaces = _Traced(num.n)  # the surfaces' points: a seed on one is not a new one
+        for p, d in zip(pieces, piece_dims):
+            if d == 2:
+                surfaces.add(p)
+        # cover each 2-dimensional piece the seeds reached, its points 2 h apart (a
+        # surface has many more points than a curve), SURFACE_POINTS in all; past that
+        # limit a seed on a surface not covered yet is a point of it
+        budget = SURFACE_POINTS
+        for x in surface_seeds:
+            if surfaces.near(x, 4 * step):
+                continue
+            if budget > 0:
+                patch, complete = cover_surface(num, x, 2 * step, surfaces, budget)
+                budget -= len(patch)
+            else:
+                patch, complete = x[None, :], False
+            stops["covered a surface" if complete else "surface point limit"] += 1
+            pieces.append(patch)
+            piece_dims.append(2)
+            surfaces.add(patch)
+        labels = components(num, pieces, 1.5 * step, piece_dims)
     return TraceResult(num.names, pieces, labels, dimension, n_seeds, reached,
-                       time.perf_counter() - start, stops, dims)
+                       time.perf_counter() - start, stops, dims, piece_dims)
 
 
 # ------------------------------------------------------------ output
@@ -731,6 +949,34 @@ def progress_bar(enabled: bool):
                     file=__import__("sys").stderr, dynamic_ncols=True)
 
     return make
+
+
+_KINDS = {0: ("an isolated point", "isolated points"), 1: ("a curve", "curves"),
+          2: ("a surface", "surfaces")}
+
+
+def components_sentence(result: TraceResult) -> Optional[str]:
+    """'4 components: 3 of dimension 1 (curves, 1234 points), 1 of dimension 2 (a
+    surface, 2125 points)' where the components do not all have the dimension of the
+    set (the most frequent at the seeds); None where they do."""
+    dims = result.component_dimensions()
+    if set(dims.values()) <= {result.dimension}:
+        return None
+    points: Counter = Counter()
+    for k, (piece, label) in enumerate(zip(result.pieces, result.labels)):
+        points[result.piece_dimension(k)] += len(piece)
+    count = Counter(dims.values())
+    parts = []
+    for d in sorted(count):
+        one, many = _KINDS.get(d, ("sampled points only", "sampled points only"))
+        kind = one if count[d] == 1 else many
+        if d == 0:
+            parts.append(f"{count[d]} of dimension 0 ({kind})")
+        else:
+            parts.append(f"{count[d]} of dimension {d} ({kind}, {points[d]} point"
+                         f"{'s' if points[d] != 1 else ''})")
+    n = result.n_components
+    return f"{n} component{'s' if n != 1 else ''}: " + ", ".join(parts)
 
 
 def column(num: NumericSystem, points: np.ndarray, name: str, angles: dict) -> np.ndarray:
@@ -753,7 +999,8 @@ def plot_projection(ax, result: TraceResult, num: NumericSystem, xy: tuple[str, 
     import matplotlib
 
     colours = matplotlib.colormaps["tab10"].colors
-    for piece, label in zip(result.pieces, result.labels):
+    for k, (piece, label) in enumerate(zip(result.pieces, result.labels)):
+        d = result.piece_dimension(k)
         u = column(num, piece, xy[0], angles)
         v = column(num, piece, xy[1], angles)
         wraps = np.zeros(max(len(u) - 1, 0), dtype=bool)  # where an angle wraps at pi
@@ -766,10 +1013,10 @@ def plot_projection(ax, result: TraceResult, num: NumericSystem, xy: tuple[str, 
         colour = colours[label % len(colours)]
         # a curve that moves only in the other variables projects onto a point: mark it
         extent = max(np.nanmax(u) - np.nanmin(u), np.nanmax(v) - np.nanmin(v)) if len(u) else 0.0
-        if result.dimension == 1 and len(piece) > 1 and extent > 1e-9:
+        if d == 1 and result.dimension == 1 and len(piece) > 1 and extent > 1e-9:
             ax.plot(u, v, "-", color=colour, linewidth=1.2)
-        else:
-            point = result.dimension == 0 or extent <= 1e-9
+        else:  # points; a surface's are a cover, not a path
+            point = d == 0 or extent <= 1e-9
             ax.plot(u, v, "o", color=colour, markersize=5 if point else 2)
     ax.set_xlabel(xy[0] + (" (rad)" if xy[0] in angles else ""))
     ax.set_ylabel(xy[1] + (" (rad)" if xy[1] in angles else ""))
@@ -784,8 +1031,11 @@ def plot_projection(ax, result: TraceResult, num: NumericSystem, xy: tuple[str, 
     else:
         ax.set_aspect("equal", adjustable="datalim")
         n = result.n_components
-        ax.set_title(f"{title}: {n} component{'s' if n != 1 else ''}, "
-                     f"dimension {result.dimension}")
+        seen = sorted(set(result.component_dimensions().values()))
+        dims = (f"dimension {result.dimension}" if seen == [result.dimension] else
+                "dimensions " + " and ".join(str(d) for d in seen) if len(seen) > 1 else
+                f"dimension {seen[0]}")
+        ax.set_title(f"{title}: {n} component{'s' if n != 1 else ''}, {dims}")
 
 
 def draw(result: TraceResult, num: NumericSystem, xy: tuple[str, str], angles: dict,
@@ -842,8 +1092,9 @@ def limit_causes(system, num: NumericSystem, result: TraceResult, tol: float = 1
     angle_vars = {a.name: (a.cos, a.sin) for a in system.angles}
     values = system.constant_values()
     out = []
-    for piece in result.pieces:
-        if len(piece) < 2:  # an isolated point (where two limits meet): no curve to classify
+    for k, piece in enumerate(result.pieces):
+        if len(piece) < 2 or result.piece_dimension(k) != 1:
+            # an isolated point (where two limits meet), or a surface: no curve to classify
             out.append(None)
             continue
         causes = []
