@@ -419,11 +419,17 @@ def test_linear_delta_section_is_the_forward_singularity():
         assert relative_smin(rods) < 1e-8
 
 
-def rotary_delta(p, branch=(1, 1, 1)) -> tuple:
+DELTA_LIMIT = (-np.pi / 3, np.pi / 2)  # the example's arm limits
+
+
+def rotary_delta(p, branch=(-1, -1, -1)) -> tuple:
     """Inverse kinematics: arm i turns about the tangent t_i at A_i = R e_i, its elbow at
     E_i = A_i + Rot(t_i, q_i)(la e_i) = A_i + la (cos q_i e_i - sin q_i z); the forearm of
-    length lb reaches the platform point: rho cos q - zeta sin q = K, two roots (branch)."""
+    length lb reaches the platform point: rho cos q - zeta sin q = K, two roots (branch;
+    -1 is the elbow out, the one within the arm limits). With each arm's limit variables:
+    cr = cos(q - mu) for the limit's centre mu and half-width w, t = sqrt(cr - cos w)."""
     R, r, la, lb = 0.5, 0.2, 0.5, 1.1
+    mu, w = sum(DELTA_LIMIT) / 2, (DELTA_LIMIT[1] - DELTA_LIMIT[0]) / 2
     out = {f"P_{c}": p[i] for i, c in enumerate("xyz")}
     forearms = []
     for k, a in enumerate(DELTA_ANGLES):
@@ -435,6 +441,9 @@ def rotary_delta(p, branch=(1, 1, 1)) -> tuple:
         elbow = R * e + rot(t, q) @ (la * e)
         assert np.allclose(elbow, R * e + la * (np.cos(q) * e - np.sin(q) * Z))
         out.update(angle(f"q{k + 1}", q))
+        cr = np.cos(q - mu)
+        out[f"cr_lim{k + 1}"] = cr
+        out[f"t_lim{k + 1}"] = np.sqrt(max(cr - np.cos(w), 0.0))  # NaN-free beyond the limit
         forearms.append(np.asarray(p) + r * e - elbow)
     forearms = np.array(forearms)
     assert np.allclose(np.linalg.norm(forearms, axis=1), lb)
@@ -445,15 +454,21 @@ def test_rotary_delta_numerical_truth():
     d = phi("rotary_delta")
     generic, forearms = rotary_delta([0.1, -0.05, -0.9])
     assert d.residual(generic) < 1e-12 and d.inside(generic)
-    assert d.rank_q(generic) == d.num.m == 6
+    assert d.rank_q(generic) == d.num.m == 12
     assert d.smin_z(generic) > 1e-2 and relative_smin(forearms) > 1e-2
-    # the forearms parallel to one plane, arms 1 and 3 on their other branch, on x = 0
+    # the forearms parallel to one plane, arm 2 on its other branch (elbow in), on x = 0:
+    # a configuration of the free arms, beyond the limits (q2 = 161 degrees)
     det = lambda y: np.linalg.det(rotary_delta([0.0, y, -0.9], (-1, 1, -1))[1])
     y = _singular_on_segment(det, 0.8, 0.95)
     singular, forearms = rotary_delta([0.0, y, -0.9], (-1, 1, -1))
-    assert d.residual(singular) < 1e-12 and d.inside(singular)
     assert relative_smin(forearms) < 1e-12
-    assert d.smin_z(singular) < 1e-10
+    assert not d.inside(singular) and singular["cr_lim2"] < np.cos(5 * np.pi / 12)
+    # the boundary of the workspace: arm 1 straight down (its upper limit), P.x = 0
+    edge, forearms = rotary_delta([0.0, 0.3 - np.sqrt(1.05), -0.9])
+    assert np.isclose(np.arctan2(edge["s_q1"], edge["c_q1"]), np.pi / 2)
+    assert d.residual(edge) < 1e-12 and d.inside(edge)
+    assert relative_smin(forearms) > 1e-2  # no forward singularity, a limit: t_lim1 = 0
+    assert edge["t_lim1"] < 1e-7 and d.smin_z(edge) < 1e-7
 
 
 # ------------------------------------------------------------------ 3-RPS

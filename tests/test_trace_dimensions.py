@@ -18,7 +18,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: one thread
 import numpy as np
 import pytest
 
-from conftest import compile_example
+from conftest import EXAMPLES, compile_example
 from mbsl.driver import compile_text
 from mbsl.numeric import NumericSystem
 from mbsl.trace import local_dimension, observed_dimension, trace
@@ -133,3 +133,29 @@ def test_cli_trace_names_each_dimension_and_warns(mbslc, tmp_path):
     strip = lambda s: s.split(" seeds, ")[0]
     assert strip(again) == strip(out)
     assert (tmp_path / "t.csv").read_bytes() == (tmp_path / "u.csv").read_bytes()
+
+
+# ------------------------------------------------------------- the example, fixed
+def test_the_example_with_its_arm_limits_has_no_surface(mbslc):
+    """examples/rotary_delta.mbs limits its arms to [-pi/3, pi/2]: the self-motion (cos q
+    = -0.6, q = +-127 degrees) is outside, and so are the forward singularities at this
+    height; the set is the workspace boundary, an arm straight down."""
+    system = compile_example("rotary_delta")
+    num = NumericSystem.from_system(system)
+    result = trace(num, n_seeds=200, step=0.05, seed=0)
+    assert result.n_components == 1 and set(result.dimensions) == {1}
+    assert set(result.piece_dimensions) == {1}
+    points = result.points
+    assert len(points) > 500
+    # the free arms' self-motion pose is not a solution: its arms are beyond the limits
+    cq = points[:, [num.index(f"c_q{k}") for k in (1, 2, 3)]]
+    assert np.all(cq > -1e-9)  # every arm within [-60, 90] degrees: cos q >= 0
+    # every point has an arm at its upper limit, q = pi/2
+    sq = points[:, [num.index(f"s_q{k}") for k in (1, 2, 3)]]
+    t = points[:, [num.index(f"t_lim{k}") for k in (1, 2, 3)]]
+    at = np.abs(t) < 1e-7
+    assert np.all(at.any(axis=1))
+    assert np.allclose(sq[at], 1.0, atol=1e-7)
+    code, out, err = mbslc("trace", str(EXAMPLES / "rotary_delta.mbs"))
+    assert code == 0 and err == ""
+    assert ", 1 component, dimension 1 (curves; expected 1; observed at the seeds 1: " in out
