@@ -264,6 +264,10 @@ def degeneracy_report(system: System, configurations: int = 5, tries: int = 400,
                     f"the multiplier block dPhi_z has rank {mr} < ne' = {nm} at every "
                     "assembled configuration found: dPhi_z^T xi = 0 has a solution everywhere "
                     "and the singularity system holds on all of C", system.wrt_span))
+        if mr == nm or not deficient:  # (all of C singular: said above)
+            s_lines, s_warns = rank_drop_report(system, generic=mr)
+            lines.extend(s_lines)
+            warns.extend(s_warns)
     return "\n".join(lines) + "\n", warns
 
 
@@ -370,3 +374,128 @@ def _mobility(system: System, nq: int, ne: int, ranks, local, found, dependency)
             f"Grübler–Kutzbach count: Phi has an equation the count does not explain (a "
             f"compiler defect: please report this file)", model.span))
     return lines, warns
+
+
+# ------------------------------------------------- rank drops along the singular set
+SINGULAR_STARTS = 60  # random starts for the singular points check looks at
+
+
+def singular_points(num, starts: int = SINGULAR_STARTS, seed: int = 0) -> list:
+    """Points of the whole system (Φ, the rank conditions, the normalization, the
+    sections) in the ranges, from random starts as trace seeds them (Newton from the
+    point, and where it fails the two-stage seed: the configuration first, then the
+    multipliers; no least_squares, which doubled check's time for few more points),
+    without continuation. Distinct up to the sign of ξ. Deterministic: a fixed seed."""
+    import numpy as np
+
+    from .trace import _Stages, distinct, project
+
+    rng = np.random.default_rng(seed)
+    span = np.where(num.hi > num.lo, num.hi - num.lo, 0.0)
+    stages = _Stages(num)
+    found = []
+    for _ in range(starts):
+        x0 = num.lo + rng.random(num.n) * span
+        x = project(num, x0, fallback=False)
+        if x is None:
+            x = stages.seed(x0)
+        if x is not None:
+            found.append(x)
+    return distinct(num, found)
+
+
+def rank_drop_report(system: System, starts: int = SINGULAR_STARTS,
+                     generic: Optional[int] = None) -> tuple[list, list]:
+    """Lines for ``mbslc check`` and warnings: the rank of dΦ_z (the rows with a
+    multiplier, the z columns) at singular configurations found numerically.
+
+    At a singular point of a generic kind dΦ_z loses one rank (of its generic rank, the
+    largest at the assembled configurations: generic), and ξ is one pair ±ξ. Where it
+    loses two or more, the multipliers solving dΦ_zᵀξ = 0 form a circle (a sphere) at
+    that one configuration; where that happens along a family of configurations (the
+    rotary Delta's self-motion with free arms: three forearms one vector), the
+    singularity set has a component of higher dimension than expected, which the solver
+    must cover with boxes. The local dimension is observed on the whole system
+    (trace.observed_dimension); a warning where it exceeds the expected dimension,
+    naming the joints (or equations) whose rows become dependent there."""
+    import numpy as np
+
+    from .errors import Note, warning
+    from .numeric import NumericSystem, numeric_rank
+    from .trace import observed_dimension
+
+    rank = system.rank
+    if rank is None or not rank.multipliers:
+        return [], []
+    num = NumericSystem.from_system(system)
+    rows = [num.equations.index(row) for _, row in rank.multipliers if row in num.equations]
+    zcols = [num.index(n) for n in rank.z if n in num.names]
+    if not rows or not zcols:
+        return [], []
+    with np.errstate(all="ignore"):
+        points = singular_points(num, starts)
+    if not points:
+        return [f"  singularity set: no point found from {starts} random starts"], []
+    blocks = [num.J(x)[np.ix_(rows, zcols)] for x in points]
+    ranks = [numeric_rank(b, RANK_RTOL) for b in blocks]
+    full = generic if generic is not None else min(len(rows), len(zcols))
+    drops = [full - r for r in ranks]
+    counts = sorted(set(drops))
+    words = ", ".join(
+        f"{d} rank{'s' if d != 1 else ''} at {drops.count(d)}" if d else
+        f"none at {drops.count(d)}" for d in counts)
+    lines = [f"  singularity set: {len(points)} points found from {starts} random starts "
+             f"(the whole system to 1e-10, in the ranges); dPhi_z (generic rank {full}) "
+             f"loses {words}"]
+    deep = [k for k, d in enumerate(drops) if d >= 2]
+    if not deep:
+        return lines, []
+    expected = system.expected_dimension
+    dims = {k: observed_dimension(num, points[k]) for k in deep}
+    above = [k for k in deep if dims[k] > expected]
+    top = max(dims.values())
+    lines.append(f"  rank drops of 2 or more: at {len(deep)} of the {len(points)} points; the "
+                 "set's dimension observed there: "
+                 + ", ".join(f"{d} at {list(dims.values()).count(d)}"
+                             for d in sorted(set(dims.values())))
+                 + f" (expected {expected}"
+                 + ("" if above else ": no component of higher dimension") + ")")
+    if not above:  # a circle of multipliers at isolated configurations: still a curve
+        return lines, []
+    k = max(above, key=lambda j: (dims[j], drops[j], -j))
+    u, _, _ = np.linalg.svd(blocks[k])
+    left = u[:, ranks[k]:]  # the multipliers' null space there
+    involved = [rank.multipliers[i][1] for i in range(len(rows))
+                if np.max(np.abs(left[i])) > 1e-6]
+    mech = system.mechanism
+    joints: list[str] = []
+    for i in involved:
+        name = _joint_of(system, system.equations[i].origin)
+        if name is not None and name not in joints:
+            joints.append(name)
+    if mech is not None and joints and len(joints) == len(
+            {_joint_of(system, system.equations[i].origin) for i in involved}):
+        model = mech.model
+        which = "the constraints of " + ", ".join(
+            f"{model.joint(n).kind} {n}" for n in joints)
+        notes = [Note(f"{model.joint(n).kind} {n} (line {model.joint(n).span.line})",
+                      model.joint(n).span) for n in joints]
+        first = model.joint(joints[0]).span
+    else:
+        which = "equations " + ", ".join(str(i + 1) for i in involved)
+        notes = [Note(f"equation {i + 1}: {system.equations[i].origin.where()}",
+                      system.equations[i].origin.span) for i in involved]
+        first = system.equations[involved[0]].origin.span if involved else system.wrt_span
+    q = [i for i in range(num.n) if i not in set(num.multipliers)]
+    at = ", ".join(f"{num.names[i]} = {points[k][i]:.4g}" for i in q[:8]) \
+        + (", ..." if len(q) > 8 else "")
+    n_above = len(above)
+    zs = ", ".join(num.names[c] for c in zcols[:6]) + (", ..." if len(zcols) > 6 else "")
+    message = (
+        f"dPhi_z loses {drops[k]} ranks (rank {ranks[k]} of {full}) at {n_above} of the "
+        f"{len(points)} points of the singularity set found: there {which} are dependent "
+        f"in z ({zs}), the multipliers form a "
+        f"{'circle' if drops[k] == 2 else f'sphere of dimension {drops[k] - 1}'}, not one "
+        f"pair +-xi, and the singularity set has a component of dimension {dims[k]}, above "
+        f"the expected {expected}, which CUIK must cover with boxes (e.g. at {at})")
+    return lines, [warning(message, first, notes)]
