@@ -732,7 +732,7 @@ def cover_surface(num: NumericSystem, x0: np.ndarray, h: float, covered: _Traced
     return kept[:count].copy(), head >= len(frontier)
 
 
-def piece_dimension(num: NumericSystem, piece: np.ndarray, samples: int = 9) -> int:
+def walked_dimension(num: NumericSystem, piece: np.ndarray, samples: int = 9) -> int:
     """The dimension observed on a walked piece: 1, or the dimension observed (at up to
     three of them) where most of `samples` points spread along it have corank 2 or more
     (a walk on a surface: trace_faces' walks with a variable at its bound may run on
@@ -910,7 +910,7 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
             order: dict[int, int] = {}
             labels = [order.setdefault(d, len(order)) for d in piece_dims]
     else:
-        piece_dims = [piece_dimension(num, p) for p in pieces]
+        piece_dims = [walked_dimension(num, p) for p in pieces]
         surfaces = _Traced(num.n)  # the surfaces' points: a seed on one is not a new one
         for p, d in zip(pieces, piece_dims):
             if d == 2:

@@ -159,3 +159,20 @@ def test_the_example_with_its_arm_limits_has_no_surface(mbslc):
     code, out, err = mbslc("trace", str(EXAMPLES / "rotary_delta.mbs"))
     assert code == 0 and err == ""
     assert ", 1 component, dimension 1 (curves; expected 1; observed at the seeds 1: " in out
+
+
+def test_components_join_pieces_of_one_dimension_only():
+    from mbsl.trace import components
+    num = NumericSystem.from_system(compile_example("two_r"))
+    curve = np.zeros((5, num.n))
+    curve[:, 0] = np.linspace(0, 0.2, 5)
+    surface = curve.copy()
+    surface[:, 1] = 0.04  # within the radius of the curve
+    wide = curve.copy()
+    wide[:, 1] = 0.14  # 0.1 from the surface: beyond the radius, within twice it
+    assert components(num, [curve, surface], 0.075) == [0, 0]
+    assert components(num, [curve, surface], 0.075, [1, 2]) == [0, 1]
+    # surfaces' points are 2 h apart: two surface pieces join within twice the radius,
+    # two curves do not
+    assert components(num, [curve, surface, wide], 0.075, [1, 2, 2]) == [0, 1, 1]
+    assert components(num, [surface, wide], 0.075, [1, 1]) == [0, 1]
