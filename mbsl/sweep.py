@@ -274,6 +274,8 @@ def _trace_job(job: Job, system) -> dict:
     result = trace(num, job.points, job.step, job.seed)
     return {"names": list(result.names), "pieces": [p.copy() for p in result.pieces],
             "labels": [int(c) for c in result.labels], "dimension": int(result.dimension),
+            "piece_dimensions": [int(result.piece_dimension(k))
+                                 for k in range(len(result.pieces))],
             "seeds": int(result.seeds_tried), "converged": int(result.seeds_converged),
             "seconds": float(result.seconds)}
 
@@ -322,12 +324,36 @@ def system_digest(system) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+def code_digest() -> str:
+    """A digest of mbsl's own code (every module, the grammar, the templates): a result
+    computed by another version of trace is not this one's, whatever the version number
+    says (the cache would serve a development checkout stale results)."""
+    global _CODE
+    if _CODE is None:
+        from pathlib import Path
+
+        from .resources import grammar_path, templates_dir
+        package = Path(__file__).resolve().parent
+        files = sorted(package.rglob("*.py")) + sorted(grammar_path().parent.glob("*.lark")) \
+            + sorted(templates_dir().glob("*.j2"))
+        h = hashlib.sha256()
+        for path in files:
+            h.update(path.name.encode("utf-8"))
+            h.update(path.read_bytes())
+        _CODE = h.hexdigest()
+    return _CODE
+
+
+_CODE: Optional[str] = None
+
+
 def job_key(digest: str, job: Job) -> str:
-    """The cache key of a job: the compiled system, the sections, what runs on them."""
+    """The cache key of a job: the compiled system, the sections, what runs on them, and
+    the code that runs it."""
     from . import __version__
     what = {k: v for k, v in asdict(job).items() if k not in ("text", "file")}
-    blob = json.dumps({"mbsl": __version__, "system": digest, **what}, sort_keys=True,
-                      default=list)
+    blob = json.dumps({"mbsl": __version__, "code": code_digest(), "system": digest, **what},
+                      sort_keys=True, default=list)
     return hashlib.sha256(blob.encode("utf-8")).hexdigest()
 
 
@@ -511,9 +537,13 @@ def picture(axes: Sequence[Axis], points, results, xy, angles: dict, title: str,
         return np.arctan2(pts[:, result["names"].index(s)], pts[:, result["names"].index(c)])
 
     def pieces(result):
-        for piece, label in zip(result["pieces"], result["labels"]):
+        """(u, v, component, drawn as a line?) of each piece: curves as lines; points,
+        surfaces' samples and a curve seen end-on as dots."""
+        dims = result.get("piece_dimensions") or [result["dimension"]] * len(result["pieces"])
+        for piece, label, d in zip(result["pieces"], result["labels"], dims):
             one = {"pieces": [piece], "labels": [label], "names": result["names"]}
-            yield column(one, xy[0]), column(one, xy[1]), label
+            u, v = column(one, xy[0]), column(one, xy[1])
+            yield u, v, label, d == 1 and len(u) > 1
 
     ok = [(w, r) for w, r in zip(points, results) if r is not None and "error" not in r]
     colours = matplotlib.colormaps["tab10"].colors
@@ -535,10 +565,9 @@ def picture(axes: Sequence[Axis], points, results, xy, angles: dict, title: str,
         for where, result in ok:
             z = axes[k].values[where[k]]
             colour = cmap(where[k] / n)
-            for u, v, _ in pieces(result):
-                style = "-" if result["dimension"] == 1 and len(u) > 1 else "o"
-                ax.plot(u, v, np.full(len(u), z), style, color=colour, linewidth=1.0,
-                        markersize=2)
+            for u, v, _, line in pieces(result):
+                ax.plot(u, v, np.full(len(u), z), "-" if line else "o", color=colour,
+                        linewidth=1.0, markersize=2)
         ax.set_xlabel(label(xy[0]))
         ax.set_ylabel(label(xy[1]))
         ax.set_zlabel(axes[k].column)
@@ -579,10 +608,9 @@ def picture(axes: Sequence[Axis], points, results, xy, angles: dict, title: str,
             ax.text(0.5, 0.5, "no singular\nconfiguration found", transform=ax.transAxes,
                     ha="center", va="center", fontsize=8)
         else:
-            for u, v, c in pieces(result):
-                style = "-" if result["dimension"] == 1 and len(u) > 1 else "o"
-                ax.plot(u, v, style, color=colours[c % len(colours)], linewidth=1.0,
-                        markersize=2)
+            for u, v, c, line in pieces(result):
+                ax.plot(u, v, "-" if line else "o", color=colours[c % len(colours)],
+                        linewidth=1.0, markersize=2)
         ax.set_title(name, fontsize=8)
         ax.grid(True, linewidth=0.3, alpha=0.5)
         ax.tick_params(labelsize=7)
