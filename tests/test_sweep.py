@@ -295,6 +295,13 @@ def test_the_cache_key_follows_the_system_and_the_options(tmp_path):
     # the file's name and text travel with the job but are not the key: the system is
     assert sweep.job_key(sweep.system_digest(system),
                          dataclasses.replace(job, file="elsewhere.mbs")) == key
+    # another mbsl (its code changed, the version number perhaps not) has its own results
+    digest = sweep.code_digest()
+    try:
+        sweep._CODE = "another"
+        assert sweep.job_key(sweep.system_digest(system), job) != key
+    finally:
+        sweep._CODE = digest
 
 
 def test_a_damaged_cache_entry_is_computed_again(tmp_path):
