@@ -22,6 +22,7 @@ from cuik_checker import check, parse
 from mbsl.driver import compile_text
 from mbsl.passes import monomials
 from mbsl.targets import TARGETS, TargetOptions, prepare, render
+from mbsl.targets.cuik import declared_order
 
 
 def assert_conforms(text: str) -> None:
@@ -139,7 +140,45 @@ def test_every_example_conforms(example, simplify):
     cuik, _ = parse(text)
     final = prepare(system, TARGETS["cuik"])
     assert len(cuik.equations) == final.n_equations
-    assert [v.name for v in cuik.variables] == list(final.variable_names())
+    assert [v.name for v in cuik.variables] == [v.name for v in declared_order(final)]
+    assert sorted(v.name for v in cuik.variables) == sorted(final.variable_names())
+
+
+@pytest.mark.parametrize("example", EXAMPLE_NAMES)
+def test_variables_of_interest_are_declared_first(example):
+    """The singular wrt set heads [SYSTEM VARS] (CUIK found more of the 3R arm's set with
+    P first: benchmarks/README.md); the other variables keep the system's order."""
+    system = prepare(compile_example(example), TARGETS["cuik"])
+    cuik, _ = parse(render(system, "cuik"))
+    names = [v.name for v in cuik.variables]
+    wrt = list(system.wrt or ())
+    assert names[:len(wrt)] == wrt
+    assert all(v.section == "SYSTEM VARS" for v in cuik.variables[:len(wrt)])
+    assert [n for n in names if n not in wrt] == \
+        [n for n in system.variable_names() if n not in wrt]
+
+
+def test_declared_order_keeps_the_blocks_of_an_imported_file():
+    """x, y of interest in a file whose blocks interleave: they go to the head of the
+    first SYSTEM block, every block stays where it was, and without wrt nothing moves."""
+    from mbsl.driver import Options, compile_file
+    from mbsl.targets.cuik import declared_order
+    path = str(ROOT / "tests" / "golden" / "import" / "blocks.cuik")
+    plain = compile_file(path)
+    assert declared_order(plain) == plain.variables
+    first = compile_file(path, Options(wrt=("x", "y")))
+    assert declared_order(first) == first.variables  # already at the head
+    system = compile_file(path, Options(wrt=("y", "z")))
+    assert [v.name for v in system.variables][:6] == ["x", "y", "w", "th", "z", "p"]
+    order = declared_order(system)
+    assert [(v.name, v.block) for v in order][:6] == [
+        ("y", "SYSTEM"), ("z", "SYSTEM"), ("x", "SYSTEM"), ("w", "DUMMY"),
+        ("th", "SECONDARY"), ("p", "CARTESIAN")]
+    assert order[6:] == system.variables[6:]
+    # a file that opens with another block: the head of its first SYSTEM block
+    moved = system.replace(variables=(system.variables[2],) + system.variables[:2]
+                           + system.variables[3:])
+    assert [v.name for v in declared_order(moved)][:4] == ["w", "y", "z", "x"]
 
 
 def test_equations_equal_the_ir():

@@ -6,6 +6,15 @@ powers, no parentheses, no division. A coefficient CUIK cannot carry as
 written (``sqrt(2)``, ``1/l1``, ``cos(mu)``) is printed as its value with 17
 significant digits. Terms are ordered by degree, then by the order the
 variables are declared in, so the output is stable and diffable.
+
+The variables of interest (the ``singular wrt`` set) are declared first, at
+the head of the first ``[SYSTEM VARS]`` block, as the report's listings have
+them; the others keep the system's order (declared_order). The order changes
+what CUIK finds, not the system: on ``three_r_joints`` with the angles first
+CUIK's boxes held 95.0 % of the traced singular set (median of 3 runs, SIGMA
+0.05), with P first 98.2 % in 26 % less CPU time, as ``three_r`` with x, y
+first; where the wrt set is the inputs (the Gough-Stewart section) both orders
+hold all of it (benchmarks/README.md).
 """
 
 from __future__ import annotations
@@ -256,9 +265,27 @@ def _imported(origin) -> str:
     return _comment(f"from {section}" + (f": {comment}" if comment else ""))
 
 
-def _variable_groups(system: System, printer: CuikPrinter):
+def declared_order(system: System) -> tuple:
+    """The variables in the order the file declares them: the variables of interest
+    (system.wrt, in its order) that are in the SYSTEM block first, at the head of the
+    first SYSTEM block; every other variable where the system has it. The blocks, and
+    the order within each, stay as they are, so an imported file keeps its layout."""
+    if not system.wrt:
+        return system.variables
+    interest = [v for n in system.wrt for v in system.variables
+                if v.name == n and v.block == "SYSTEM"]
+    if not interest:
+        return system.variables
+    moved = {v.name for v in interest}
+    # the variables before the first SYSTEM one are in other blocks: none of them moves
+    first = next(i for i, v in enumerate(system.variables) if v.block == "SYSTEM")
+    rest = [v for v in system.variables if v.name not in moved]
+    return tuple(rest[:first] + interest + rest[first:])
+
+
+def _variable_groups(system: System, printer: CuikPrinter, variables):
     blocks = []  # [(block, [(comment, [lines])])]
-    for v in system.variables:
+    for v in variables:
         lo, hi = outward(v.lo, v.hi)
         line = f"{printer.names[v.name]} : [{bound_text(v.lo, lo)}, {bound_text(v.hi, hi)}]"
         comment = _comment(v.origin.where())
@@ -318,7 +345,8 @@ def _equation_groups(system: System, printer: CuikPrinter):
 
 def render(system: System, options: TargetOptions) -> str:
     names = safe_names(system)
-    printer = CuikPrinter(system.variable_names(), names,
+    variables = declared_order(system)
+    printer = CuikPrinter([v.name for v in variables], names,
                           {c.name: c.value for c in system.constants})
     constants = [(names[c.name], decimal(c.value) if c.value.is_Rational else
                   "%.17g" % float(sympy.N(c.value, 30)),
@@ -342,7 +370,7 @@ def render(system: System, options: TargetOptions) -> str:
         renamed=renamed,
         eliminated=[(v, sympy.sstr(e)) for v, e in system.eliminated],
         constants=constants,
-        variable_blocks=_variable_groups(system, printer),
+        variable_blocks=_variable_groups(system, printer, variables),
         equation_blocks=_equation_groups(system, printer),
     )
 
