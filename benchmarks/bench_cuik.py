@@ -1,0 +1,264 @@
+"""Benchmark: the real CUIK solver on mbslc's systems and on hand-written twins.
+
+    python benchmarks/bench_cuik.py [--cuik PATH] [--repeat N] [--only NAME,...]
+                                    [--sigma S] [--keep DIR]
+    python benchmarks/bench_cuik.py --file LABEL=SYSTEM.cuik:TRACED.mbs [--sigma S] ...
+
+For each case, the system mbslc derives from a mechanism (or from equations)
+and a twin written by hand for the same singular set are compiled by the
+checkout's mbslc to NAME.cuik and NAME.param (SIGMA as given), and the real
+``cuik NAME`` runs on each, one at a time, --repeat times. A row gives the
+CPU seconds CUIK reports ("User time in process"), the solution boxes and
+the completeness: the share of the points ``mbslc trace`` finds on the set
+(its defaults: 200 seeds, step 0.05, seed 0) that lie within one box size
+(SIGMA, max-norm, in the configuration variables) of a solution box, as
+``mbslc trace --compare`` counts it, and the share of the boxes a traced
+curve crosses. Each system is compared with its own trace. Medians of the
+repeats, and the ratio of mbslc's median CPU time to its twin's.
+
+``--file LABEL=SYSTEM.cuik:TRACED.mbs`` runs a given .cuik file as it is (a
+.param with --sigma is written beside it) and compares its boxes with the
+trace of TRACED.mbs, whose variables it must share by name: for measuring an
+edited file (another variable order, say) against the same trace.
+``--file LABEL=SYSTEM.mbs`` compiles SYSTEM.mbs with the checkout's mbslc and
+compares with its own trace (another formulation of a case, say).
+
+The binary is --cuik PATH, else $MBSL_CUIK, else ``cuik`` on PATH; without
+one the benchmark says so and exits 0 without running anything (it needs
+CuikSuite: README, 'Getting CUIK'). CUIK seeds itself from the clock, so
+boxes and times vary from run to run: look at the medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # mbsl from the checkout this script lives in
+
+BENCH = ROOT / "benchmarks"
+EXAMPLES = ROOT / "examples"
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    derived: Path  # mbslc's system: a mechanism, or equations where the twin is the report's
+    twin: Path  # the same singular set written by hand
+    sigma: float  # short enough for a benchmark (seconds to a minute per run)
+
+
+CASES = (
+    # the report's 3R arm by its joints, against the report's own equations (three_r.mbs)
+    Case("three_r_joints", EXAMPLES / "three_r_joints.mbs", EXAMPLES / "three_r.mbs", 0.05),
+    # the spatial elbow arm on its section P.z = 0.5, against issue 16's 15 variables
+    Case("elbow_arm", EXAMPLES / "elbow_arm.mbs", BENCH / "twins" / "elbow_arm_eq.mbs", 0.1),
+    # the five-bar by its joints, singular w.r.t. the inputs, against five_bar.mbs
+    Case("five_bar_joints", EXAMPLES / "five_bar_joints.mbs", EXAMPLES / "five_bar.mbs", 0.1),
+)
+
+
+@dataclass
+class Outcome:
+    cpu: float  # CUIK's user time
+    boxes: int
+    points_share: float  # traced points within SIGMA of a box
+    boxes_share: float  # boxes crossed by a traced curve
+    n_points: int
+    n_variables: int
+
+
+class Traces:
+    """One trace per source file, computed when first needed."""
+
+    def __init__(self):
+        self.cache: dict = {}
+
+    def get(self, path: Path):
+        if path not in self.cache:
+            from mbsl.driver import compile_file
+            from mbsl.numeric import NumericSystem
+            from mbsl.trace import trace
+            system = compile_file(str(path))
+            num = NumericSystem.from_system(system)
+            self.cache[path] = (system, num, trace(num, 200, 0.05, 0))
+        return self.cache[path]
+
+
+def compile_cuik(path: Path, sigma: float) -> tuple[str, str, int]:
+    """(.cuik text, .param text, number of variables) of a source file."""
+    from mbsl.driver import compile_file
+    from mbsl.targets import TARGETS, TargetOptions, prepare
+    from mbsl.targets.cuik import render_param
+    system = compile_file(str(path))
+    target = TARGETS["cuik"]
+    opts = TargetOptions(sigma=sigma, source_name=path.name)
+    return (target.render(prepare(system, target), opts), render_param(system, opts),
+            system.n_variables)
+
+
+def solve_once(binary: str, folder: Path, name: str, cuik: str, param: str,
+               keep: Optional[Path]):
+    """Run cuik on the texts in a fresh folder: the .sol read back."""
+    from mbsl.frontend.sol import read_file
+    from mbsl.solve import run
+    work = Path(tempfile.mkdtemp(prefix=f"{name}-", dir=folder))
+    (work / f"{name}.cuik").write_text(cuik, encoding="utf-8")
+    (work / f"{name}.param").write_text(param, encoding="utf-8")
+    outcome = run(binary, str(work), name)
+    if outcome.returncode != 0:
+        from mbsl.solve import log_tail
+        sys.exit(f"{binary} {name} exited with status {outcome.returncode}:\n"
+                 + log_tail(outcome.log, 20))
+    sol, _ = read_file(outcome.sol)
+    if keep is not None:
+        keep.mkdir(parents=True, exist_ok=True)
+        for f in work.iterdir():
+            shutil.copy(f, keep / f"{work.name}{f.suffix}")
+    shutil.rmtree(work)
+    return sol
+
+
+def measure(sol, traced) -> tuple[float, float, int]:
+    from mbsl.boxes import compare
+    from mbsl.targets.cuik import safe_names
+    system, num, result = traced
+    agreement = compare(sol, result, num, safe_names(system))
+    return agreement.points_share, agreement.boxes_share, len(result.points)
+
+
+def run_system(label: str, binary: str, folder: Path, cuik: str, param: str, n_var: int,
+               traced, repeat: int, keep: Optional[Path]) -> list[Outcome]:
+    out = []
+    for k in range(repeat):
+        sol = solve_once(binary, folder, label, cuik, param, keep)
+        if not sol.complete or sol.statistics is None or sol.statistics.user_time is None:
+            sys.exit(f"{label}: CUIK's solution file has no statistics (interrupted?)")
+        share, boxes_share, n_points = measure(sol, traced)
+        out.append(Outcome(sol.statistics.user_time, len(sol.boxes), share, boxes_share,
+                           n_points, n_var))
+        print(f"  {label} run {k + 1}: {sol.statistics.user_time:.1f} s CPU, {len(sol.boxes)} "
+              f"boxes, {100 * share:.2f} % of {n_points} traced points on the boxes, "
+              f"{100 * boxes_share:.2f} % of the boxes on the curves", file=sys.stderr,
+              flush=True)
+    return out
+
+
+def median_row(label: str, runs: list[Outcome]) -> dict:
+    return {"label": label, "n": runs[0].n_variables,
+            "cpu": statistics.median(r.cpu for r in runs),
+            "cpus": [r.cpu for r in runs],
+            "boxes": statistics.median(r.boxes for r in runs),
+            "points": statistics.median(r.points_share for r in runs),
+            "curves": statistics.median(r.boxes_share for r in runs)}
+
+
+def fmt(row: dict) -> str:
+    times = " / ".join(f"{c:.1f}" for c in row["cpus"])
+    return (f"{row['n']} | {row['cpu']:.1f} ({times}) | {row['boxes']:,.0f} | "
+            f"{100 * row['points']:.2f} % | {100 * row['curves']:.2f} %")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--cuik", default=None, metavar="PATH",
+                   help="the cuik binary (default: $MBSL_CUIK, else cuik on PATH)")
+    p.add_argument("--repeat", type=int, default=3, help="runs of each system (default 3)")
+    p.add_argument("--only", default="", help="comma-separated case names: "
+                   + ", ".join(c.name for c in CASES))
+    p.add_argument("--sigma", type=float, default=None,
+                   help="SIGMA for every case (default: each case's own)")
+    p.add_argument("--file", action="append", default=[],
+                   metavar="LABEL=SYSTEM.cuik:TRACED.mbs or LABEL=SYSTEM.mbs",
+                   help="also run this .cuik file as it is, against the trace of TRACED.mbs "
+                   "(or this .mbs file, compiled, against its own trace); repeatable")
+    p.add_argument("--keep", type=Path, default=None, metavar="DIR",
+                   help="copy every run's .cuik, .param, .sol and .log into DIR")
+    args = p.parse_args()
+    if args.repeat < 1:
+        p.error("--repeat must be at least 1")
+    from mbsl.solve import CuikNotFound, find_cuik
+    try:
+        binary = find_cuik(args.cuik)
+    except CuikNotFound as exc:
+        print(f"bench_cuik: skipped, no CUIK solver: {exc}", file=sys.stderr)
+        return 0
+    known = {c.name: c for c in CASES}
+    only = [n for n in args.only.split(",") if n]
+    for n in only:
+        if n not in known:
+            p.error(f"--only: no case '{n}'; the cases are " + ", ".join(known))
+    cases = [known[n] for n in only] if only else ([] if args.file else list(CASES))
+    files = []
+    for spec in args.file:
+        label, _, rest = spec.partition("=")
+        system, _, traced = rest.partition(":")
+        if not traced and system.endswith(".mbs"):
+            traced = system
+        if not (label.isidentifier() and system and traced):
+            p.error(f"--file {spec}: expected LABEL=SYSTEM.cuik:TRACED.mbs or LABEL=SYSTEM.mbs "
+                    "(LABEL a name: it names the solver's files)")
+        files.append((label, Path(system), Path(traced)))
+    traces = Traces()
+    print(f"CUIK: {binary}; {args.repeat} run(s) of each system, one at a time", file=sys.stderr)
+    lines = ["| case | system | SIGMA | variables | CUIK CPU s, median (runs) | boxes | "
+             "traced points on boxes | boxes on curves | CPU ratio to twin |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    with tempfile.TemporaryDirectory(prefix="bench_cuik-") as tmp:
+        folder = Path(tmp)
+        for case in cases:
+            sigma = args.sigma if args.sigma is not None else case.sigma
+            rows = []
+            for label, path in (("mbslc", case.derived), ("twin", case.twin)):
+                cuik, param, n_var = compile_cuik(path, sigma)
+                stem = f"{case.name}_{label}"
+                rows.append(median_row(label, run_system(
+                    stem, binary, folder, cuik, param, n_var, traces.get(path), args.repeat,
+                    args.keep)))
+            ratio = rows[0]["cpu"] / rows[1]["cpu"] if rows[1]["cpu"] > 0 else float("inf")
+            lines.append(f"| {case.name} | mbslc `{case.derived.relative_to(ROOT)}` | {sigma:g} | "
+                         f"{fmt(rows[0])} | x{ratio:.2f} |")
+            lines.append(f"| | twin `{case.twin.relative_to(ROOT)}` | {sigma:g} | {fmt(rows[1])} "
+                         "| |")
+        for label, system, traced in files:
+            sigma = args.sigma if args.sigma is not None else 0.05
+            if system.suffix == ".mbs":
+                cuik, param, n_var = compile_cuik(system, sigma)
+            else:
+                from mbsl.driver import compile_file
+                from mbsl.targets.cuik import render_param
+                cuik = system.read_text(encoding="utf-8")
+                param = render_param(compile_file(str(traced)), _options(sigma, system.name))
+                n_var = sum(1 for _ in _variables(cuik))
+            row = median_row(label, run_system(label, binary, folder, cuik, param, n_var,
+                                               traces.get(traced), args.repeat, args.keep))
+            lines.append(f"| {label} | `{system}` (traced: `{traced}`) | {sigma:g} | {fmt(row)} "
+                         "| |")
+    print("\n".join(lines))
+    return 0
+
+
+def _options(sigma: float, name: str):
+    from mbsl.targets import TargetOptions
+    return TargetOptions(sigma=sigma, source_name=name)
+
+
+def _variables(cuik: str):
+    """The declared variable names of a .cuik text (lines 'name : [lo, hi]')."""
+    import re
+    for line in cuik.splitlines():
+        m = re.match(r"\s*([A-Za-z]\w*)\s*:\s*\[", line)
+        if m:
+            yield m.group(1)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

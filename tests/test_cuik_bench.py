@@ -1,0 +1,86 @@
+"""benchmarks/bench_cuik.py: its twins are twins, and it runs or skips cleanly.
+
+The benchmark compares the real CUIK solver on mbslc's system with a system
+written by hand for the same singular set; these tests check that the hand
+written systems under benchmarks/twins/ have the set of the mechanism they
+stand for (the traced points of each, projected on P, within the trace's step
+of the other's), and that without a cuik binary the script says so and exits
+0. The solver runs themselves are the benchmark's (minutes), not the tests'.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from conftest import EXAMPLES, ROOT
+from mbsl.driver import compile_file
+from mbsl.numeric import NumericSystem
+from mbsl.trace import trace
+
+BENCH = ROOT / "benchmarks"
+STEP = 0.05
+
+
+def _traced_p(path):
+    system = compile_file(str(path))
+    num = NumericSystem.from_system(system)
+    result = trace(num, 200, STEP, 0)
+    return result.points[:, [num.index(n) for n in ("P_x", "P_y", "P_z")]]
+
+
+@pytest.fixture(scope="module")
+def elbow():
+    return _traced_p(EXAMPLES / "elbow_arm.mbs")
+
+
+@pytest.mark.parametrize("twin", ["elbow_arm_eq", "elbow_arm_used_frames", "elbow_arm_plane"])
+def test_elbow_twins_have_the_mechanisms_singular_set(elbow, twin):
+    points = _traced_p(BENCH / "twins" / f"{twin}.mbs")
+    assert len(points) > 500 and len(elbow) > 500
+    to_mechanism, _ = cKDTree(elbow).query(points, p=np.inf)
+    to_twin, _ = cKDTree(points).query(elbow, p=np.inf)
+    # every traced point of one is within a step of the other's: the same curves
+    assert to_mechanism.max() < STEP and to_twin.max() < STEP, (to_mechanism.max(),
+                                                                to_twin.max())
+    assert np.allclose(points[:, 2], 0.5)  # the section
+
+
+def _bench(*args, env=None):
+    return subprocess.run([sys.executable, str(BENCH / "bench_cuik.py"), *args], cwd=ROOT,
+                          capture_output=True, text=True, env=env, timeout=300)
+
+
+def test_without_a_cuik_binary_the_benchmark_says_so_and_exits_0(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "MBSL_CUIK"}
+    env["PATH"] = str(tmp_path)  # an empty folder: no cuik on it
+    proc = _bench(env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == ""
+    assert "bench_cuik: skipped, no CUIK solver" in proc.stderr
+    assert "MBSL_CUIK" in proc.stderr
+
+
+def test_a_missing_named_binary_skips_too(tmp_path):
+    proc = _bench("--cuik", str(tmp_path / "no-cuik"))
+    assert proc.returncode == 0
+    assert "skipped" in proc.stderr and "not an executable file" in proc.stderr
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--only", "nothing"), "no case 'nothing'"),
+    (("--file", "x.cuik"), "expected LABEL=SYSTEM.cuik:TRACED.mbs"),
+    (("--file", "a-b=x.cuik:y.mbs"), "LABEL a name"),
+    (("--repeat", "0"), "--repeat must be at least 1"),
+])
+def test_usage_errors(args, message, tmp_path):
+    fake = tmp_path / "cuik"
+    fake.write_text("#!/bin/sh\nexit 3\n")
+    fake.chmod(0o755)
+    proc = _bench("--cuik", str(fake), *args)
+    assert proc.returncode == 2 and message in proc.stderr, proc.stderr
