@@ -84,3 +84,36 @@ def test_usage_errors(args, message, tmp_path):
     fake.chmod(0o755)
     proc = _bench("--cuik", str(fake), *args)
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr
+
+
+def _load_bench():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("bench_cuik", BENCH / "bench_cuik.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("bench_cuik", module)  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def _real_cuik():
+    from mbsl.solve import CuikNotFound, find_cuik
+    try:
+        return find_cuik(None)
+    except CuikNotFound:
+        return None
+
+
+@pytest.mark.skipif(_real_cuik() is None, reason="no cuik binary (PATH or MBSL_CUIK)")
+def test_real_cuik_covers_the_3r_arm_by_its_joints(tmp_path):
+    """The variable order's gain, through the benchmark's own code (about a minute of
+    CUIK): with P_x, P_y declared first CUIK's boxes hold 98.1-98.4 % of the traced set
+    at SIGMA 0.05 (6 runs); with the angles first, as before, 95.0-96.0 % (3 runs)."""
+    bench = _load_bench()
+    path = EXAMPLES / "three_r_joints.mbs"
+    cuik, param, n_var = bench.compile_cuik(path, 0.05)
+    assert cuik.index("P_x :") < cuik.index("P_y :") < cuik.index("c_j1 :")
+    sol = bench.solve_once(_real_cuik(), tmp_path, "three_r_joints", cuik, param, None)
+    assert sol.complete and sol.sigma == 0.05 and len(sol.boxes) > 4000
+    points_share, boxes_share, n_points = bench.measure(sol, bench.Traces().get(path))
+    assert n_points > 4000
+    assert points_share > 0.97 and boxes_share > 0.99, (points_share, boxes_share)
