@@ -315,9 +315,14 @@ def test_residual_agrees_with_cuik_text(case, module_of):
     cuik = TARGETS["cuik"]
     text = cuik.render(prepare(system, cuik), TargetOptions())
     parsed = CuikSystem(text)
-    names = safe_names(prepare(system, cuik))
+    prepared = prepare(system, cuik)
+    names = safe_names(prepared)
+    # the same variables; the cuik file declares the variables of interest first
+    # (declared_order), the module keeps the system's order: values travel by name
+    from mbsl.targets.cuik import declared_order
     assert [v for v in parsed.variables if v in {names[n] for n in m.VARIABLES}] == \
-        [names[n] for n in m.VARIABLES]
+        [names[v.name] for v in declared_order(prepared) if v.name in m.VARIABLES]
+    assert {names[n] for n in m.VARIABLES} <= set(parsed.variables)
     q = random_points(m, 20, seed=4)
     r_py = m.residual(q)
     r_cuik = parsed.residual(cuik_values(system, m, q))
