@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Optional
 
-from .errors import MbslError
+from .errors import MbslError, Note
 from .frontend.mbs import append_sections, check_file_size, decode, parse, parse_sections
 from .ir import System
 from .passes import PIPELINE, Options, run_pipeline
@@ -153,7 +154,17 @@ def compile_world(text: str, file: str, options: Options = Options(),
     for section in options.sections:
         wanted |= set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", section))
     imported = world.import_text(text, file, wanted=wanted)
-    return _compile_imported(imported, world.relocate, file, options, on_import)
+    try:
+        return _compile_imported(imported, world.relocate, file, options, on_import)
+    except MbslError as err:
+        d = err.diagnostic
+        if imported.plane is None or "in a planar mechanism" not in d.message:
+            raise
+        # CuikSuite names world coordinates: say which the plane's x and y are
+        note = Note(f"{os.path.basename(file)} is imported as a planar linkage: its x and y "
+                    f"are world {imported.plane.name(imported.plane.e1)} and "
+                    f"{imported.plane.name(imported.plane.e2)}", imported.robot_span)
+        raise MbslError(d.message, d.span, d.notes + (note,), d.file) from None
 
 
 def _compile_imported(imported, relocate, file: str, options: Options, on_import) -> System:

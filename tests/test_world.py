@@ -72,9 +72,40 @@ def cuik_system(name: str):
     return cuik.load(text, str(links_cuik(name)))
 
 
-def _frames(names, imported, x: np.ndarray) -> dict:
+def _planar_frames(system, imported, names, x: np.ndarray) -> dict:
+    """link -> (R, origin) at the configuration x of a planar import: each body's frame
+    turns about the plane's normal by its angle (class_angles' cosine and sine), its
+    origin at the quantities B.x, B.y in the plane and the import's height along the
+    normal."""
+    import sympy
+    plane = imported.plane
+    values = {sympy.Symbol(n): v for n, v in zip(names, x)}
+    values.update({c.symbol: float(c.value) for c in system.constants})
+    mech = system.mechanism
+    e = np.array([plane.e1, plane.e2, plane.normal], dtype=float).T  # world <- plane
+    poses = {}
+    for body, height in plane.heights.items():
+        if body == "ground":
+            poses[body] = (np.eye(3), np.zeros(3))
+            continue
+        cs = mech.class_angles.get(body)
+        c, s = (1.0, 0.0) if cs is None else (values[sympy.Symbol(cs[0])],
+                                              values[sympy.Symbol(cs[1])])
+        turn = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+        xy = [float(mech.quantities[f"{body}.{k}"].expr.xreplace(values)) for k in "xy"]
+        poses[body] = (e @ turn @ e.T, e @ np.array(xy + [height]))
+    out = {}
+    for link, (body, m, t) in imported.placement.items():
+        r, o = poses[body]
+        out[link] = (r @ np.array(m), o + r @ np.array(t))
+    return out
+
+
+def _frames(names, imported, x: np.ndarray, system=None) -> dict:
     """link -> (R, origin) at the configuration x of our system, from the bodies' pose
     variables (a body joined by prismatic joints shares its class's rotation names)."""
+    if imported.plane is not None:
+        return _planar_frames(system, imported, names, x)
     values = dict(zip(names, x))
     rot_names = {}
     for line in imported.text.splitlines():
@@ -186,7 +217,9 @@ def ours(name: str):
         imported = import_text(text, str(path))
         bodies = sorted({b for b, _, _ in imported.placement.values() if b != "ground"})
         roles: list = []
-        for b in bodies:  # a body's pose, or what of it varies
+        # a body's pose, or what of it varies (a planar import's are read from its
+        # quantities)
+        for b in bodies if imported.plane is None else ():
             for cand in ([b], [f"{b}.orientation"], [f"{b}.x", f"{b}.y", f"{b}.z"], []):
                 try:
                     compile_text(text, str(path), Options(outputs=tuple(roles + cand)))
@@ -214,7 +247,7 @@ def test_cuiksuite_equations_hold_at_our_configurations(name):
     rng = np.random.default_rng(7)
     dims = set()
     for q in configs:
-        x, free = _fill(csys, _frames(num.names, imported, q))
+        x, free = _fill(csys, _frames(num.names, imported, q, system))
         filled = [n for i, n in enumerate(csys.names) if i not in free]
         assert any(n.endswith("_u_x") for n in filled), "no link variable was filled"
         y = _solve_rest(csys, x, free, rng)
@@ -273,43 +306,189 @@ def _plane_agreement(sol_path: Path, system, sol_xy, our_xy, n_seeds=200):
 
 
 def test_3r_singular_set_is_cuiks():
-    """WSSingularities/3R.world turns about -y, so its plane is x-z: the report's (x, y) are
-    end_effector's (x, z), and the real CUIK solver's boxes of three_r are the reference."""
+    """WSSingularities/3R.world turns about -y: a planar import whose (x, y) are world
+    (x, z), the report's (x, y); the real CUIK solver's boxes of three_r are the
+    reference."""
     path = world_file("WSSingularities__3R")
     system = compile_text(read_source(str(path)), str(path),
-                          Options(wrt=("end_effector.x", "end_effector.z")))
-    assert system.wrt == ("end_effector_x", "end_effector_z")
+                          Options(wrt=("end_effector.x", "end_effector.y")))
+    assert system.wrt == ("end_effector_x", "end_effector_y")
+    assert "\nplanar\n" in import_text(read_source(str(path)), str(path)).text
     ours_in, boxes_hit, reach = _plane_agreement(SOLUTIONS / "three_r.sol",
                                                  system, ("x", "y"),
-                                                 ("end_effector_x", "end_effector_z"))
+                                                 ("end_effector_x", "end_effector_y"))
     assert ours_in >= 0.99 and boxes_hit >= 0.97, (ours_in, boxes_hit, reach)
 
 
 def test_3r_wrong_plane_is_not_cuiks():
-    """The comparison can fail: the report's (x, y) against end_effector's (x, y) (y = 0)."""
+    """The comparison can fail: the report's (x, y) against end_effector's (y, x), what
+    a plane with its axes the wrong way round would give."""
     path = world_file("WSSingularities__3R")
     system = compile_text(read_source(str(path)), str(path),
-                          Options(wrt=("end_effector.x", "end_effector.z"),
-                                  outputs=("end_effector.y",)))
+                          Options(wrt=("end_effector.x", "end_effector.y")))
     ours_in, boxes_hit, _ = _plane_agreement(SOLUTIONS / "three_r.sol",
                                              system, ("x", "y"),
-                                             ("end_effector_x", "end_effector_y"), n_seeds=60)
+                                             ("end_effector_y", "end_effector_x"), n_seeds=60)
     assert boxes_hit < 0.5
+
+
+def test_3r_world_z_is_named_in_the_plane():
+    """A CuikSuite user names world z (end_effector_r_z): the error says the plane's axes."""
+    path = world_file("WSSingularities__3R")
+    with pytest.raises(MbslError) as info:
+        compile_text(read_source(str(path)), str(path),
+                     Options(wrt=("end_effector.x", "end_effector.z")))
+    d = info.value.diagnostic
+    assert "'.z' in a planar mechanism" in d.message
+    assert any("its x and y are world x and z" in n.message for n in d.notes)
+
+
+def test_planar_parallel_is_the_planar_stewart():
+    """WSSingularities/PlanarParallel.world (RPR legs: a revolute, a prismatic of range
+    [l - d, l] and a revolute) is imported planar, and its workspace boundary wrt the end
+    effector is the planar Stewart's: the real CUIK solver's boxes of planar_stewart (whose
+    legs are this file's) against our traced set, both ways."""
+    path = world_file("WSSingularities__PlanarParallel")
+    text = read_source(str(path))
+    imported = import_text(text, str(path))
+    assert "\nplanar\n" in imported.text
+    assert "prismatic j4: lower1(0, 0) -- upper1(0, 0) along (1, 0)" in imported.text
+    system = compile_text(text, str(path), Options(wrt=("end_effector.x", "end_effector.y")))
+    ours_in, boxes_hit, reach = _plane_agreement(SOLUTIONS / "planar_stewart.sol", system,
+                                                 ("x", "y"),
+                                                 ("end_effector_x", "end_effector_y"),
+                                                 n_seeds=100)
+    assert ours_in >= 0.99 and boxes_hit >= 0.97, (ours_in, boxes_hit, reach)
+    ours_in, boxes_hit, _ = _plane_agreement(SOLUTIONS / "planar_stewart.sol", system,
+                                             ("x", "y"), ("end_effector_y", "end_effector_x"),
+                                             n_seeds=40)
+    assert boxes_hit < 0.5  # the comparison can fail
+
+
+@pytest.mark.parametrize("name", ["FourBars__FourBars", "FiveBars__FiveBars",
+                                  "WSSingularities__PlanarParallel", "DoubleButterfly__DoubleButterfly"])
+def test_planar_linkages_are_planar_with_no_redundant_equation(name, mbslc):
+    """In space their parallel axes made them overconstrained; in the plane they are not."""
+    assert "\nplanar\n" in import_text(read_source(str(world_file(name))),
+                                       str(world_file(name))).text
+    code, out, err = mbslc("check", str(world_file(name)))
+    assert code == 0, err
+    assert "(no redundant equation)" in out and "overconstrained" not in out + err, out
 
 
 def test_import_writes_the_roles(mbslc, tmp_path):
     path = world_file("WSSingularities__3R")
     out = tmp_path / "3r.mbs"
-    code, _, err = mbslc("import", str(path), "--wrt", "end_effector.x,end_effector.z",
+    code, _, err = mbslc("import", str(path), "--wrt", "end_effector.x,end_effector.y",
                          "--outputs", "end_effector", "--inputs", "j1,j2", "-o", str(out))
     assert code == 0, err
     text = out.read_text()
-    assert "point end_effector = link3(1, 0, 0)" in text
-    assert "\nsingular wrt end_effector.x, end_effector.z  # from the command line (--wrt)" \
+    assert "point end_effector = link3(1, 0)" in text
+    assert "\nsingular wrt end_effector.x, end_effector.y  # from the command line (--wrt)" \
         in text
     assert "\noutput end_effector  #" in text and "\ninput j1, j2  #" in text
     assert "limit j1 in [-1.0471975511965976, 1.0471975511965976]  # line 37" in text
     code, report, err = mbslc("check", str(out))
     assert code == 0, err
-    assert "singular wrt (u): end_effector_x, end_effector_z" in report
+    assert "singular wrt (u): end_effector_x, end_effector_y" in report
     assert "inputs:    c_j1, s_j1, c_j2, s_j2" in report
+
+
+def _own(text: str, tmp_path, name="m.world"):
+    """A .world snippet of our own (not CuikSuite's), imported and compiled."""
+    import textwrap
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text).lstrip("\n"), encoding="utf-8")
+    text = read_source(str(path))
+    return import_text(text, str(path)), compile_text(text, str(path))
+
+
+def _cuik_angle(r_a, n0, ref0, r_b, ref1):
+    """CuikSuite's revolute angle: from R_A·ref0 to R_B·ref1 about R_A·n0."""
+    n, a, b = r_a @ n0, r_a @ ref0, r_b @ ref1
+    return float(np.arctan2(n @ np.cross(a, b), a @ b))
+
+
+@pytest.mark.parametrize("axis, limit", [("(0,0,-1)", "[-1, -0.2]"), ("(0,0,1)", "[0.2, 1]")])
+def test_planar_range_about_minus_z_has_cuiksuites_sign(tmp_path, axis, limit):
+    """A planar import's angles turn about +z; a joint about -z has CuikSuite's angle minus
+    ours, so its range [0.2, 1] is our [-1, -0.2]. At assembled configurations CuikSuite's
+    angle (from the frames we give its links) lies in [0.2, 1] and covers it: with the
+    sign left as it is, the angles would lie in [-1, -0.2]."""
+    imported, system = _own(f"""
+        [LINKS]
+        base
+        arm
+        [JOINTS]
+        revolute: base (0,0,0) +{axis} arm (0,0,0) +{axis} range [0.2, 1] +(1,0,0) +(1,0,0)
+        """, tmp_path)
+    assert imported.plane is not None and imported.plane.normal == [0.0, 0.0, 1.0]
+    assert f"limit j1 in {limit}" in imported.text
+    num, configs = assembled_configurations(system, count=10)
+    assert len(configs) == 10
+    n0 = np.array([float(v) for v in axis.strip("()").split(",")])
+    thetas = []
+    for q in configs:
+        frames = _frames(num.names, imported, q, system)
+        thetas.append(_cuik_angle(frames["base"][0], n0, np.array([1.0, 0, 0]),
+                                  frames["arm"][0], np.array([1.0, 0, 0])))
+    assert 0.2 - 1e-9 <= min(thetas) and max(thetas) <= 1 + 1e-9, thetas
+    assert max(thetas) - min(thetas) > 0.3, thetas
+
+
+def test_planar_import_sign_and_offset_of_a_range_about_minus_y(tmp_path):
+    """A chain about -y (the plane x-z, angles about -y): the second joint's reference
+    vectors are not parallel (an offset), and both joints' CuikSuite angles at our
+    configurations lie in their ranges and reach both ends."""
+    imported, system = _own("""
+        [LINKS]
+        base
+        a
+        b
+        [JOINTS]
+        revolute: base (0,1,0) (0,-1,0) a (0,1,0) (0,-1,0) range [-0.5, 0.3] +(1,0,0) +(1,0,0)
+        revolute: a (2,1,0) (2,-1,0) b (0,1,0) (0,-1,0) range [0.1, 0.9] +(1,0,0) +(0,0,1)
+        """, tmp_path)
+    assert imported.plane is not None and "\nplanar\n" in imported.text
+    assert "revolute j2: a(2, 0) -- b(0, 0)" in imported.text
+    num, configs = assembled_configurations(system, count=10)
+    lo = {"j1": [], "j2": []}
+    for q in configs:
+        f = _frames(num.names, imported, q, system)
+        n = np.array([0, -1.0, 0])
+        lo["j1"].append(_cuik_angle(f["base"][0], n, np.array([1.0, 0, 0]), f["a"][0],
+                                    np.array([1.0, 0, 0])))
+        lo["j2"].append(_cuik_angle(f["a"][0], n, np.array([1.0, 0, 0]), f["b"][0],
+                                    np.array([0, 0, 1.0])))
+        # the joints' points coincide in the world
+        ra, oa = f["a"]
+        rb, ob = f["b"]
+        assert np.allclose(oa + ra @ [2, 1, 0], ob + rb @ [0, 1, 0], atol=1e-9)
+    for name, (a, b) in (("j1", (-0.5, 0.3)), ("j2", (0.1, 0.9))):
+        got = lo[name]
+        assert a - 1e-9 <= min(got) and max(got) <= b + 1e-9, (name, got)
+        assert max(got) - min(got) > 0.3 * (b - a), (name, got)
+
+
+def test_parallel_axes_with_a_slide_along_them_stay_spatial(tmp_path):
+    """Not planar: a prismatic joint along the common axis moves a body out of the plane."""
+    imported, _ = _own("""
+        [LINKS]
+        base
+        a
+        b
+        [JOINTS]
+        revolute: base (0,0,0) (0,0,1) a (0,0,0) (0,0,1)
+        prismatic: a (1,0,0) (1,0,1) b (0,0,0) (0,0,1) range [0, 1]
+        """, tmp_path)
+    assert imported.plane is None and "\nspatial\n" in imported.text
+    imported, _ = _own("""
+        [LINKS]
+        base
+        a
+        b
+        [JOINTS]
+        revolute: base (0,0,0) (0,0,1) a (0,0,0) (0,0,1)
+        revolute: a (1,0,0) (2,0,0) b (0,0,0) (1,0,0)
+        """, tmp_path, "n.world")
+    assert imported.plane is None and "\nspatial\n" in imported.text

@@ -42,6 +42,13 @@ frames is a located error. Links joined by ``fix`` are one body (the
 child's points mapped through T); every such link's origin is also a point
 named after it, so ``--wrt end_effector.x`` works for a link folded into
 another.
+
+A planar linkage (every joint revolute or prismatic, every body joined to the
+ground through them, every revolute axis ±n in its bodies' frames, every
+slide across n: its bodies only turn about n, in every configuration) is
+written ``planar`` in the plane perpendicular to n (Plane): in space its
+parallel axes would make every loop overconstrained. Where a joint's axis is
+-n, CuikSuite's angle is minus ours, and its range is turned round.
 """
 
 from __future__ import annotations
@@ -816,6 +823,54 @@ class Imported:
     placement: dict = field(default_factory=dict)
     ground: str = ""
     mbsl_names: dict = field(default_factory=dict)  # link -> MBSL body or point name
+    plane: Optional["Plane"] = None  # a planar import: its plane (else spatial)
+
+
+_AXES = {(0, 0, 1): "z", (0, 0, -1): "-z", (0, 1, 0): "y", (0, -1, 0): "-y", (1, 0, 0): "x",
+         (-1, 0, 0): "-x"}
+
+
+@dataclass
+class Plane:
+    """The plane of a planar import, in the world frame: MBSL's planar (x, y) of a point p
+    (in any body's frame) are (e1·p, e2·p), its angles turn about normal = e1 × e2, and
+    heights[body] is the constant coordinate of the body's origin along the normal (a
+    body's frame turns about the normal alone)."""
+
+    e1: list
+    e2: list
+    normal: list
+    heights: dict = field(default_factory=dict)
+
+    @staticmethod
+    def about(n) -> "Plane":
+        """The plane perpendicular to n: for a world axis, the two others in order (x–y
+        about +z, x–z about -y, y–z about +x), so that a file's coordinates read as they are
+        in the plane."""
+        k = max(range(3), key=lambda i: abs(n[i]))
+        e = [[1.0 if i == m else 0.0 for i in range(3)] for m in range(3)]
+        if abs(abs(n[k]) - 1) <= TOL:
+            a, b = [e[m] for m in range(3) if m != k]
+            return Plane(a, b, _cross(a, b))
+        normal = _unit(n)
+        e1 = _unit(_cross(e[min(range(3), key=lambda i: abs(n[i]))], normal))
+        return Plane(e1, _cross(normal, e1), normal)
+
+    def project(self, p) -> list:
+        return _clean([_dot(self.e1, p), _dot(self.e2, p)])
+
+    def name(self, v) -> str:
+        key = tuple(int(x) if x in (0.0, 1.0, -1.0) else None for x in _clean(v))
+        return _AXES.get(key, vec(v))
+
+    def comment(self) -> list:
+        x, y = self.name(self.e1), self.name(self.e2)
+        n = self.name(self.normal)
+        return [f"# Planar: every revolute axis is ±{n.lstrip('-')} and prismatic joints slide "
+                "across it, so the",
+                f"# linkage moves in a plane: MBSL's (x, y) are world ({x}, {y}), its angles "
+                f"turn about {n}",
+                "# (where a joint's axis is the opposite, CuikSuite's angle is minus ours)."]
 
 
 def decode(data: bytes) -> str:
@@ -1028,10 +1083,12 @@ class _Writer:
                     s = _turn(_unit(x), target)
                 c = _transpose(s)
             c_of[body_of[new]] = [[v for v in row] for row in c]
+        reached = set(c_of)
         # bodies not reached by a joint of the tree: their own frames (floating)
         for l in w.links:
             c_of.setdefault(body_of[l.name], [r[:] for r in IDENTITY])
         self.body_of, self.m_of, self.placement = body_of, m_of, placement
+        self.plane = plane = self.find_plane(kin, set(body_of.values()) - reached)
         # ---- text
         mech = re.sub(r"[^A-Za-z0-9_]", "_", os.path.splitext(os.path.basename(self.file))[0])
         if not mech or not mech[0].isalpha() or mech in names.reserved:
@@ -1041,8 +1098,11 @@ class _Writer:
         self.emit("# Each body's frame is its link's frame times a constant rotation C (given")
         self.emit("# below where it is not the identity), so that joint axes agree in both")
         self.emit("# bodies' frames; links joined by 'fix' are one body.")
+        if plane is not None:
+            for line in plane.comment():
+                self.emit(line)
         self.emit(f"mechanism {mech}")
-        self.emit("spatial")
+        self.emit("planar" if plane is not None else "spatial")
         joined = set()
         for j in w.joints:
             for (n, _) in j.links:
@@ -1066,7 +1126,7 @@ class _Writer:
                 p = self.local(l.name, [0.0, 0.0, 0.0])
                 fix = next(j for j in w.joints if j.kind == "fix" and l.name in
                            (j.links[0][0], j.links[1][0]))
-                self.emit(f"point {link_names[l.name]} = {body_of[l.name]}{vec(p)}", l.token,
+                self.emit(f"point {link_names[l.name]} = {body_of[l.name]}{self.vec(p)}", l.token,
                           f"link '{l.name}' fixed to {body_of[l.name]} (line {fix.token.line}):"
                           " its origin")
         limits = []
@@ -1077,8 +1137,8 @@ class _Writer:
             if ba == bb:
                 raise self.error(f"{j.kind} joint between '{a}' and '{b}', which fix joints "
                                  "already hold together", j.token)
-            ea = f"{ba}{vec(self.local(a, j.points[0]))}"
-            eb = f"{bb}{vec(self.local(b, j.points[2]))}"
+            ea = f"{ba}{self.vec(self.local(a, j.points[0]))}"
+            eb = f"{bb}{self.vec(self.local(b, j.points[2]))}"
             desc = f"{j.kind} {a} -- {b}"
             if j.kind in ("revolute", "universal"):
                 n0 = _unit(_vsub(j.points[1], j.points[0]))
@@ -1095,12 +1155,17 @@ class _Writer:
                         f"{vec(a0)} in {ba}'s frame but {vec(a1)} in {bb}'s (the frames the "
                         "spanning tree gave them): MBSL needs the same axis in both; not "
                         "supported yet", j.token)
-                self.emit(f"revolute {name}: {ea} -- {eb} axis {vec(a0)}", j.token, desc,
-                          j.end)
+                sign = 1
+                if plane is not None:
+                    sign = 1 if _dot(a0, plane.normal) > 0 else -1
+                    self.emit(f"revolute {name}: {ea} -- {eb}", j.token, desc + (
+                        "" if sign > 0 else f" (axis {plane.name(a0)}: CuikSuite's angle is "
+                        "minus ours)"), j.end)
+                else:
+                    self.emit(f"revolute {name}: {ea} -- {eb} axis {vec(a0)}", j.token, desc,
+                              j.end)
                 if j.range is not None:
-                    limits.append((j, name, self.revolute_limit(j, name, a0, a, b)))
-                elif j.refs is None or j.range is None:
-                    pass
+                    limits.append((j, name, self.revolute_limit(j, name, a0, a, b, sign)))
             elif j.kind == "prismatic":
                 ma, mb = m_of(a), m_of(b)
                 if max(abs(ma[i][k] - mb[i][k]) for i in range(3) for k in range(3)) > TOL:
@@ -1112,8 +1177,8 @@ class _Writer:
                 if _norm(d) < TOL:
                     raise self.error("prismatic joint with a null axis", j.token)
                 along = _clean(_apply(ma, _unit(d)))
-                self.emit(f"prismatic {name}: {ea} -- {eb} along {vec(along)}", j.token, desc,
-                          j.end)
+                self.emit(f"prismatic {name}: {ea} -- {eb} along {self.vec(along)}", j.token,
+                          desc, j.end)
                 lo, hi = j.range
                 limits.append((j, name, f"limit {name} in [{num(lo)}, {num(hi)}]"))
             elif j.kind == "spherical":
@@ -1172,7 +1237,82 @@ class _Writer:
                         robot_span, {l.name: (body_of[l.name], m_of(l.name),
                                               self.local(l.name, [0.0, 0.0, 0.0]))
                                      for l in w.links},
-                        ground, link_names)
+                        ground, link_names, plane)
+
+    def vec(self, p) -> str:
+        """A point or direction of a body's frame as the text writes it: in a planar import,
+        its coordinates in the plane."""
+        return vec(p if self.plane is None else self.plane.project(p))
+
+    def find_plane(self, kin: list, floating: set) -> Optional["Plane"]:
+        """The plane of a planar linkage, or None. Planar: every joint is revolute or
+        prismatic, every body is joined to the ground through them, every revolute axis is
+        ±n in both its bodies' frames (one vector n for all; with the ground's frame the
+        world's, every body's frame then turns about n alone, in every configuration), and
+        every prismatic joint slides perpendicular to n between bodies of one orientation.
+        Every body then keeps a constant height along n (its joints' ends coincide), found
+        here along the joints; a joint whose ends are at different heights cannot close
+        (an error)."""
+        if floating or not kin or any(j.kind not in ("revolute", "prismatic") for j in kin):
+            return None
+        revs = [j for j in kin if j.kind == "revolute"]
+        if not revs:
+            return None
+
+        def axes(j):
+            out = []
+            for link, (p, q) in ((j.links[0][0], (0, 1)), (j.links[1][0], (2, 3))):
+                d = _vsub(j.points[q], j.points[p])
+                if _norm(d) < TOL:
+                    return None
+                out.append(_clean(_apply(self.m_of(link), _unit(d))))
+            return out
+
+        first = axes(revs[0])
+        if first is None:
+            return None
+        n = first[0]
+        for j in kin:
+            (a, _), (b, _) = j.links
+            if j.kind == "revolute":
+                got = axes(j)
+                if got is None or any(min(_norm(_vsub(x, n)), _norm(_vsub(x, [-v for v in n])))
+                                      > TOL for x in got):
+                    return None
+            else:
+                ma, mb = self.m_of(a), self.m_of(b)
+                d = _vsub(j.points[1], j.points[0])
+                if _norm(d) < TOL or max(abs(ma[i][k] - mb[i][k]) for i in range(3)
+                                         for k in range(3)) > TOL \
+                        or abs(_dot(_apply(ma, _unit(d)), n)) > TOL:
+                    return None
+        plane = Plane.about(n)
+        # heights along the normal: h(b) = h(a) + n·(end on a) - n·(end on b)
+        steps = []
+        for j in kin:
+            (a, _), (b, _) = j.links
+            ba, bb = self.body_of[a], self.body_of[b]
+            dh = _dot(plane.normal, self.local(a, j.points[0])) - \
+                _dot(plane.normal, self.local(b, j.points[2]))
+            steps.append((j, ba, bb, dh))
+        h = {"ground": 0.0}
+        changed = True
+        while changed:
+            changed = False
+            for j, ba, bb, dh in steps:
+                if ba in h and bb not in h:
+                    h[bb], changed = h[ba] + dh, True
+                elif bb in h and ba not in h:
+                    h[ba], changed = h[bb] - dh, True
+        for j, ba, bb, dh in steps:
+            if abs(h[ba] + dh - h[bb]) > 1e-9:
+                raise self.error(
+                    f"{j.kind} joint between '{j.links[0][0]}' and '{j.links[1][0]}' cannot "
+                    f"close: every axis is {plane.name(n)}, and its two ends are "
+                    f"{num(abs(h[ba] + dh - h[bb]))} apart along it in every configuration",
+                    j.token)
+        plane.heights = {b: (0.0 if abs(x) < 1e-15 else x) for b, x in h.items()}
+        return plane
 
     def local(self, link: str, p) -> list:
         """A point of a link, in its MBSL body's frame: Cᵀ·(t + R·p)."""
@@ -1186,7 +1326,9 @@ class _Writer:
         _, r, _ = self.placement[link]
         return _matmul(r, _transpose(self.m_of(link)))
 
-    def revolute_limit(self, j: Joint, name: str, axis, a: str, b: str) -> str:
+    def revolute_limit(self, j: Joint, name: str, axis, a: str, b: str, sign: int = 1) -> str:
+        """The limit of CuikSuite's range on our joint angle; sign -1 where our angle turns
+        about minus the joint's axis (a planar import)."""
         lo, hi = j.range
         if hi - lo >= 2 * math.pi - 1e-12:
             self.notes.append(_note(f"no limit for '{name}': its range [{num(lo)}, {num(hi)}] "
@@ -1203,6 +1345,8 @@ class _Writer:
         if abs(phi) < 1e-15:
             phi = 0.0
         lo2, hi2 = lo - phi, hi - phi
+        if sign < 0:
+            lo2, hi2 = -hi2, -lo2
         centre = (lo2 + hi2) / 2
         shift = 2 * math.pi * round(centre / (2 * math.pi))
         lo2, hi2 = lo2 - shift, hi2 - shift
