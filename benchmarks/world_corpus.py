@@ -27,7 +27,8 @@ CONSTRUCTS = [
     ("[INCLUDE]", "[INCLUDE]"), ("[EQUATIONS]", "[EQUATIONS]"), ("crevolute", "'crevolute'"),
     ("tensegrity (spring, cable)", "tensegrity"), ("in_patch", "'in_patch'"),
     ("spherical range", "range of a spherical"), ("universal range", "range of a universal"),
-    ("mesh vertex as a point", "vertex number"), ("loop axis mismatch", "closes a loop"),
+    ("mesh vertex as a point", "vertex number"), ("a loop that cannot close", "closes a loop"),
+    ("a range of one value", "is one value"),
     ("parameter()", "parameter("), ("bound needed", "bound "),
 ]
 

@@ -18,6 +18,7 @@ minus rank) equals the mobility ``check`` reports.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from pathlib import Path
@@ -42,7 +43,6 @@ WSSingularities__PlanarParallel Welding__Welding0D Welding__Welding1D""".split()
 #: The files we refuse, with the construct the located error names and its line.
 REFUSED = {
     "ParallelPlatform__Rotational": ("the range of a spherical joint", 63),
-    "Serial6R__Serial6R": ("closes a loop whose axis", 179),
     "SingleJoint__in_patch": ("'in_patch'", 74),
     "SingleJoint__spherical": ("the range of a spherical joint", 12),
     "SingleJoint__universal": ("the range of a universal joint", 109),
@@ -167,13 +167,44 @@ def _fixed_origins(text: str, poses: dict, values: dict) -> None:
     assert not missing, f"no joint fixes the origins of {missing}"
 
 
-def _fill(csys: NumericSystem, frames: dict) -> tuple[np.ndarray, list]:
+def _link_bases(path) -> dict:
+    """link -> (v1, v2, s): the vectors of the link's frame whose world directions are its
+    variables u, v in CuikSuite's LINKS representation, and the sine between them. As
+    CuikSuite's world.c (InitWorldKinCS) and link.c (ChangeLinkReferenceFrame) do: in a
+    mechanism of revolute joints only, a link with exactly two revolute joints whose axes
+    are far from parallel (|cos| < 0.9) takes those axes (in joint order, each from its
+    first point to its second on the link); every other link its frame's x and y."""
+    from mbsl.frontend.world import parse_world
+    w = parse_world(read_source(str(path)), str(path))
+    out = {}
+    if not w.joints or any(j.kind != "revolute" for j in w.joints):
+        return out
+    for link in w.links:
+        axes = []
+        for j in w.joints:
+            for k, (name, _) in enumerate(j.links):
+                if name == link.name:
+                    p, q = j.points[2 * k], j.points[2 * k + 1]
+                    axes.append(np.subtract(q, p) / np.linalg.norm(np.subtract(q, p)))
+        if len(axes) != 2:
+            continue
+        c = float(axes[0] @ axes[1])
+        if abs(c) < 0.9:
+            out[link.name] = (axes[0], axes[1], float(np.sqrt(1 - c * c)))
+    return out
+
+
+def _fill(csys: NumericSystem, frames: dict, bases: dict = {}) -> tuple[np.ndarray, list]:
     """CuikSuite's link variables from our frames; the indices of the others."""
     x = np.full(csys.n, np.nan)
     for link, (r, o) in frames.items():
         u, v = r[:, 0], r[:, 1]
-        w = {"x": (u[1] * v[2], u[2] * v[1]), "y": (u[2] * v[0], u[0] * v[2]),
-             "z": (u[0] * v[1], u[1] * v[0])}
+        s = 1.0
+        if link in bases:
+            v1, v2, s = bases[link]
+            u, v = r @ v1, r @ v2
+        w = {"x": (u[1] * v[2] / s, u[2] * v[1] / s), "y": (u[2] * v[0] / s, u[0] * v[2] / s),
+             "z": (u[0] * v[1] / s, u[1] * v[0] / s)}
         for k, c in enumerate("xyz"):
             for name, value in ((f"{link}_u_{c}", u[k]), (f"{link}_v_{c}", v[k]),
                                 (f"{link}_w_{c}", w[c][0]), (f"{link}_wp_{c}", w[c][1]),
@@ -210,9 +241,11 @@ def _solve_rest(csys: NumericSystem, x: np.ndarray, free: list, rng) -> np.ndarr
 _CACHE: dict = {}
 
 
-def ours(name: str):
+def ours(name: str, path=None):
+    """Our import of a CuikSuite example (or of the file at path) and its system, with every
+    body's pose a variable where it varies (spatial: to read the frames)."""
     if name not in _CACHE:
-        path = world_file(name)
+        path = path or world_file(name)
         text = read_source(str(path))
         imported = import_text(text, str(path))
         bodies = sorted({b for b, _, _ in imported.placement.values() if b != "ground"})
@@ -245,9 +278,10 @@ def test_cuiksuite_equations_hold_at_our_configurations(name):
     num, configs = assembled_configurations(system, count=10)
     assert len(configs) == 10, f"{name}: {len(configs)} assembled configurations"
     rng = np.random.default_rng(7)
+    bases = _link_bases(world_file(name))
     dims = set()
     for q in configs:
-        x, free = _fill(csys, _frames(num.names, imported, q, system))
+        x, free = _fill(csys, _frames(num.names, imported, q, system), bases)
         filled = [n for i, n in enumerate(csys.names) if i not in free]
         assert any(n.endswith("_u_x") for n in filled), "no link variable was filled"
         y = _solve_rest(csys, x, free, rng)
@@ -492,3 +526,103 @@ def test_parallel_axes_with_a_slide_along_them_stay_spatial(tmp_path):
         revolute: a (1,0,0) (2,0,0) b (0,0,0) (1,0,0)
         """, tmp_path, "n.world")
     assert imported.plane is None and "\nspatial\n" in imported.text
+
+
+def _ring(k: int, bond: float, angle: float) -> str:
+    """A ring of k atoms (our own, as CuikSuite's cycloalkanes are written): each atom's
+    frame has the bond to the next along x and the bond to the previous at 'angle' from
+    it, in the x-y plane; each bond a revolute joint about itself. Drawn flat, with every
+    frame the world's, so no loop closes in the file's own pose."""
+    links = "\n".join(f"a{i}" for i in range(1, k + 1))
+    c, s = bond * math.cos(angle), bond * math.sin(angle)
+    joints = "\n".join(
+        f"revolute: a{i} ({bond},0,0) (0,0,0) a{i % k + 1} (0,0,0) ({c},{s},0)"
+        for i in range(1, k + 1))
+    return f"[LINKS]\n{links}\n[JOINTS]\n{joints}\n"
+
+
+def test_a_ring_drawn_open_is_assembled(tmp_path):
+    """A 7-ring whose file pose does not close: its frames are taken at an assembled
+    configuration, which the import finds. Then check finds 10 configurations, no
+    redundant equation, mobility 1 (7 joints, a loop of 6 constraints), and at each the
+    atoms keep the file's bonds and bond angles."""
+    path = tmp_path / "ring.world"
+    path.write_text(_ring(7, 1.5, 1.9))
+    text = read_source(str(path))
+    imported = import_text(text, str(path))
+    assert "does not close the loops of its joints\n# at line 16:" in imported.text
+    assert imported.plane is None
+    system = compile_text(text, str(path))
+    num, configs = assembled_configurations(system, count=10)
+    assert len(configs) == 10
+    for q in configs:
+        rank = numeric_rank(num.J(q))
+        assert rank == len(system.equations) and num.n - rank == 1
+    # joint k sits at atom k + 1: bonds of 1.5 and, at every atom, the angle 1.9 between
+    # its bonds (what the file's axes say: the previous atom lies along the joint's axis,
+    # which is at 1.9 from the atom's x in its frame; a flipped axis would give π - 1.9)
+    import sympy
+    at = [end for _, _, end, _ in system.mechanism.drawing["joints"]]
+    f = sympy.lambdify([sympy.Symbol(n) for n in num.names],
+                       [list(p) for p in at], modules="numpy")
+    for q in configs:
+        atoms = np.array(f(*q), dtype=float)
+        for k in range(7):
+            b1, b2 = atoms[k - 1] - atoms[k], atoms[(k + 1) % 7] - atoms[k]
+            assert abs(np.linalg.norm(b1) - 1.5) < 1e-9
+            cos = b1 @ b2 / (np.linalg.norm(b1) * np.linalg.norm(b2))
+            assert abs(np.arccos(cos) - 1.9) < 1e-7, np.arccos(cos)
+
+
+def test_a_ring_that_cannot_close_is_a_located_error(tmp_path):
+    """A 3-ring with bond angles 0.8: its three bond directions would be unit vectors with
+    pairwise dot products -cos(0.8) < -1/2, which do not exist (|x1 + x2 + x3|² would be
+    negative): no orientation closes it, and the error names the closing joint."""
+    path = tmp_path / "ring.world"
+    path.write_text(_ring(3, 1.0, 0.8))
+    with pytest.raises(MbslError) as info:
+        import_text(read_source(str(path)), str(path))
+    d = info.value.diagnostic
+    assert "closes a loop that cannot close" in d.message and d.span.line == 8, d.message
+
+
+def test_a_limit_on_a_loop_closing_joint(tmp_path):
+    """A planar four-bar (our own) with a range on the joint that closes its loop: the joint
+    is named 'as (c, s)' so its angle is a variable, and at assembled configurations
+    CuikSuite's angle lies in the range and covers much of it."""
+    imported, system = _own("""
+        [LINKS]
+        base
+        crank
+        coupler
+        rocker
+        [JOINTS]
+        revolute: base (0,0,0) (0,0,1) crank (0,0,0) (0,0,1)
+        revolute: crank (1,0,0) (1,0,1) coupler (0,0,0) (0,0,1)
+        revolute: coupler (3,0,0) (3,0,1) rocker (2.5,0,0) (2.5,0,1) range [0.5, 2.5] +(1,0,0) +(1,0,0)
+        revolute: base (3,0,0) (3,0,1) rocker (0,0,0) (0,0,1)
+        """, tmp_path)
+    assert "revolute j3: coupler(3, 0) -- rocker(2.5, 0) as (c_j3, s_j3)" in imported.text
+    num, configs = assembled_configurations(system, count=10)
+    assert len(configs) == 10
+    got = []
+    for q in configs:
+        f = _frames(num.names, imported, q, system)
+        got.append(_cuik_angle(f["coupler"][0], np.array([0, 0, 1.0]), np.array([1.0, 0, 0]),
+                               f["rocker"][0], np.array([1.0, 0, 0])))
+    assert 0.5 - 1e-9 <= min(got) and max(got) <= 2.5 + 1e-9, got
+    assert max(got) - min(got) > 0.5, got
+
+
+def test_a_range_of_one_value_is_a_located_error(tmp_path):
+    with pytest.raises(MbslError) as info:
+        _own("""
+            [LINKS]
+            base
+            arm
+            [JOINTS]
+            revolute: base (0,0,0) (0,0,1) arm (0,0,0) (0,0,1)
+                      range [0.3, 0.3] +(1,0,0) +(1,0,0)
+            """, tmp_path)
+    d = info.value.diagnostic
+    assert "is one value, 0.3 (the joint held still)" in d.message and d.span.line == 6

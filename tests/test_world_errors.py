@@ -96,9 +96,10 @@ def test_loop_axes_that_disagree_are_refused(mbslc, tmp_path):
         """)
     assert code == 1
     assert err == (
-        "m.world:8:1: error: revolute joint between 'b' and 'base' closes a loop whose axis is "
-        "(0, 1, 0) in b's frame but (0, 0, 1) in ground's (the frames the spanning tree gave "
-        "them): MBSL needs the same axis in both; not supported yet\n"
+        "m.world:8:1: error: revolute joint between 'b' and 'base' closes a loop that cannot "
+        "close: its axis is (0, 1, 0) in b's frame but (0, 0, 1) in ground's (the frames the "
+        "spanning tree gave them), and no turn of the loop's joints makes them agree "
+        "(searched numerically)\n"
         "    8 | revolute: b (1,0,0) (1,1,0) base (2,0,0) (2,0,1)\n"
         "      | ^~~~~~~~\n")
 

@@ -37,8 +37,13 @@ MBSL body's frame is its link's frame times a constant rotation C (C = I
 where the file's frames already agree, which is the common case): the
 ground's is the identity and, along a spanning tree of the joints from the
 ground, each child's is the smallest turn that lines its joint's axis up
-with its parent's. A joint closing a loop whose axes do not agree in those
-frames is a located error. Links joined by ``fix`` are one body (the
+with its parent's. Where a joint closing a loop does not hold in those
+frames (the file draws its links in a pose that does not close the loop: a
+molecule's ring, arms holding one object), the bodies' orientations are
+solved for numerically by turning the tree's joints until every loop closes,
+and the frames are taken there (assemble); a loop no turn closes is a located
+error. A limited revolute joint on a loop is named ``as (c_J, s_J)``, so that
+its angle is a variable even where it closes the loop. Links joined by ``fix`` are one body (the
 child's points mapped through T); every such link's origin is also a point
 named after it, so ``--wrt end_effector.x`` works for a link folded into
 another.
@@ -940,6 +945,12 @@ class _Writer:
                                  "counterpart", j.token)
             for what, t in j.extra:
                 raise self.error(f"{what} cannot be expressed", t)
+            if j.kind in ("revolute", "prismatic", "sph_prs_sph") and j.range is not None \
+                    and j.range[1] - j.range[0] <= 1e-12 * max(1.0, abs(j.range[0])):
+                raise self.error(
+                    f"the range of this {j.kind} joint is one value, {num(j.range[0])} (the "
+                    "joint held still): an MBSL limit needs lo < hi; hold it with a 'fix' "
+                    "joint, or widen the range", j.range_token)
         ground = w.links[0].name
         names = _Names()
         by_name = {l.name: l for l in w.links}
@@ -1047,6 +1058,7 @@ class _Writer:
             return _clean(_apply(m_of(link), n))
 
         tree = set()
+        edges = []  # the tree's joints, (joint, known link, new link), in order
         while True:
             cand = [j for j in kin if j.kind in order
                     and (body_of[j.links[0][0]] in c_of) != (body_of[j.links[1][0]] in c_of)]
@@ -1056,6 +1068,7 @@ class _Writer:
             tree.add(id(j))
             (a, _), (b, _) = j.links
             known, new = (a, b) if body_of[a] in c_of else (b, a)
+            edges.append((j, known, new))
             first = known == a
             _, r_new, _ = placement[new]
             if j.kind == "spherical":
@@ -1088,6 +1101,7 @@ class _Writer:
         for l in w.links:
             c_of.setdefault(body_of[l.name], [r[:] for r in IDENTITY])
         self.body_of, self.m_of, self.placement = body_of, m_of, placement
+        self.assembled = self.assemble(kin, tree, edges, c_of)
         self.plane = plane = self.find_plane(kin, set(body_of.values()) - reached)
         # ---- text
         mech = re.sub(r"[^A-Za-z0-9_]", "_", os.path.splitext(os.path.basename(self.file))[0])
@@ -1098,6 +1112,13 @@ class _Writer:
         self.emit("# Each body's frame is its link's frame times a constant rotation C (given")
         self.emit("# below where it is not the identity), so that joint axes agree in both")
         self.emit("# bodies' frames; links joined by 'fix' are one body.")
+        if self.assembled:
+            self.emit("# The file's links are drawn in a pose that does not close the loops of "
+                      "its joints")
+            lines = [str(j.token.line) for j in self.assembled]
+            self.emit(f"# at line{'s' if len(lines) > 1 else ''} " + ", ".join(lines)
+                      + ": the frames here are those of an assembled configuration (found")
+            self.emit("# numerically), where every joint's axes agree.")
         if plane is not None:
             for line in plane.comment():
                 self.emit(line)
@@ -1129,6 +1150,21 @@ class _Writer:
                 self.emit(f"point {link_names[l.name]} = {body_of[l.name]}{self.vec(p)}", l.token,
                           f"link '{l.name}' fixed to {body_of[l.name]} (line {fix.token.line}):"
                           " its origin")
+        def on_loop(j):
+            """Whether j's bodies are joined without it (j lies on a loop)."""
+            seen, todo = {body_of[j.links[0][0]]}, [body_of[j.links[0][0]]]
+            while todo:
+                b = todo.pop()
+                for k in kin:
+                    if k is j:
+                        continue
+                    ends = {body_of[k.links[0][0]], body_of[k.links[1][0]]}
+                    if b in ends:
+                        for e in ends - seen:
+                            seen.add(e)
+                            todo.append(e)
+            return body_of[j.links[1][0]] in seen
+
         limits = []
         for j in kin:
             name = joint_names[id(j)]
@@ -1151,28 +1187,33 @@ class _Writer:
             if j.kind == "revolute":
                 if max(abs(x - y) for x, y in zip(a0, a1)) > TOL:
                     raise self.error(
-                        f"revolute joint between '{a}' and '{b}' closes a loop whose axis is "
-                        f"{vec(a0)} in {ba}'s frame but {vec(a1)} in {bb}'s (the frames the "
-                        "spanning tree gave them): MBSL needs the same axis in both; not "
-                        "supported yet", j.token)
+                        f"revolute joint between '{a}' and '{b}' closes a loop that cannot "
+                        f"close: its axis is {vec(a0)} in {ba}'s frame but {vec(a1)} in "
+                        f"{bb}'s (the frames the spanning tree gave them), and no turn of the "
+                        "loop's joints makes them agree (searched numerically)", j.token)
                 sign = 1
+                # a limited joint on a loop: its angle a variable (a loop-closing joint has
+                # none unless 'as' names it)
+                named = f" as (c_{name}, s_{name})" if j.range is not None \
+                    and j.range[1] - j.range[0] < 2 * math.pi - 1e-12 and on_loop(j) else ""
                 if plane is not None:
                     sign = 1 if _dot(a0, plane.normal) > 0 else -1
-                    self.emit(f"revolute {name}: {ea} -- {eb}", j.token, desc + (
+                    self.emit(f"revolute {name}: {ea} -- {eb}{named}", j.token, desc + (
                         "" if sign > 0 else f" (axis {plane.name(a0)}: CuikSuite's angle is "
                         "minus ours)"), j.end)
                 else:
-                    self.emit(f"revolute {name}: {ea} -- {eb} axis {vec(a0)}", j.token, desc,
-                              j.end)
+                    self.emit(f"revolute {name}: {ea} -- {eb} axis {vec(a0)}{named}", j.token,
+                              desc, j.end)
                 if j.range is not None:
                     limits.append((j, name, self.revolute_limit(j, name, a0, a, b, sign)))
             elif j.kind == "prismatic":
                 ma, mb = m_of(a), m_of(b)
                 if max(abs(ma[i][k] - mb[i][k]) for i in range(3) for k in range(3)) > TOL:
                     raise self.error(
-                        f"prismatic joint between '{a}' and '{b}' closes a loop between bodies "
-                        "whose frames (as the spanning tree gave them) are not parallel: "
-                        "not supported yet", j.token)
+                        f"prismatic joint between '{a}' and '{b}' closes a loop that cannot "
+                        "close: its bodies' frames (as the spanning tree gave them) are not "
+                        "parallel, and no turn of the loop's joints makes them so (searched "
+                        "numerically)", j.token)
                 d = _vsub(j.points[1], j.points[0])
                 if _norm(d) < TOL:
                     raise self.error("prismatic joint with a null axis", j.token)
@@ -1186,8 +1227,10 @@ class _Writer:
             elif j.kind == "universal":
                 if abs(_dot(a0, a1)) > TOL and id(j) not in tree:
                     raise self.error(
-                        f"universal joint between '{a}' and '{b}' closes a loop whose axes are "
-                        f"not perpendicular in the bodies' frames: not supported yet", j.token)
+                        f"universal joint between '{a}' and '{b}' closes a loop that cannot "
+                        "close: its axes are not perpendicular in the bodies' frames, and no "
+                        "turn of the loop's joints makes them so (searched numerically)",
+                        j.token)
                 self.emit(f"universal {name}: {ea} -- {eb} axes {vec(a0)}, {vec(a1)}", j.token,
                           desc, j.end)
                 if j.range is not None:
@@ -1238,6 +1281,113 @@ class _Writer:
                                               self.local(l.name, [0.0, 0.0, 0.0]))
                                      for l in w.links},
                         ground, link_names, plane)
+
+    def _axes(self, j: Joint) -> tuple:
+        """A revolute or universal joint's axes in its two bodies' frames."""
+        (a, _), (b, _) = j.links
+        return (_apply(self.m_of(a), _unit(_vsub(j.points[1], j.points[0]))),
+                _apply(self.m_of(b), _unit(_vsub(j.points[3], j.points[2]))))
+
+    def loop_residual(self, j: Joint, fa, fb) -> list:
+        """How far a joint off the tree is from holding, the bodies' frames turned by fa and
+        fb (rotations of their frames): axes apart, not perpendicular, frames apart."""
+        if j.kind == "revolute":
+            x, y = self._axes(j)
+            return _vsub(_apply(fa, x), _apply(fb, y))
+        if j.kind == "universal":
+            x, y = self._axes(j)
+            return [_dot(_apply(fa, x), _apply(fb, y))]
+        if j.kind == "prismatic":
+            (a, _), (b, _) = j.links
+            ma, mb = _matmul(fa, self.m_of(a)), _matmul(fb, self.m_of(b))
+            return [ma[i][k] - mb[i][k] for i in range(3) for k in range(3)]
+        return []
+
+    def assemble(self, kin: list, tree: set, edges: list, c_of: dict) -> list:
+        """Where a joint off the spanning tree does not hold in the tree's frames (the
+        file's links are drawn in a pose that does not close its loops: a molecule's ring,
+        two arms holding one object), find orientations of the bodies that close every loop,
+        turning each body's frame by F about its tree joints (the tree's joint angles,
+        Gauss-Newton from zero, then from random angles), and take the bodies' frames there:
+        C := C·Fᵀ, so every joint's axes agree in its bodies' frames. Positions need no
+        assembly (a joint's ends are points of its bodies' frames). The joints whose loops
+        were closed, or [] where the tree's frames already close them."""
+        closers = [j for j in kin if id(j) not in tree and j.kind in ("revolute", "universal",
+                                                                         "prismatic")]
+        for j in closers:
+            if j.kind in ("revolute", "universal") and min(
+                    _norm(_vsub(j.points[1], j.points[0])),
+                    _norm(_vsub(j.points[3], j.points[2]))) < TOL:
+                return []  # a null axis: an error below
+        eye = [r[:] for r in IDENTITY]
+        bad = [j for j in closers if max(map(abs, self.loop_residual(j, eye, eye)), default=0)
+               > TOL]
+        if not bad:
+            return []
+        import numpy as np
+        sizes = {"revolute": 1, "universal": 2, "spherical": 3, "prismatic": 0}
+        body_of = self.body_of
+        params = []  # per edge: (joint, known body, new body, axes in the known's frame...)
+        for j, known, new in edges:
+            if j.kind in ("revolute", "universal"):
+                x, y = self._axes(j)
+                first = known == j.links[0][0]
+                params.append((j.kind, body_of[known], body_of[new], x if first else y,
+                               y if first else x))
+            else:
+                params.append((j.kind, body_of[known], body_of[new], None, None))
+        n = sum(sizes[k] for k, *_ in params)
+
+        def rot(axis, angle):
+            return np.array(_axis_rotation(list(axis), float(angle)))
+
+        def frames(theta):
+            f = {"ground": np.eye(3)}
+            k = 0
+            for kind, known, new, x, y in params:
+                base = f.get(known, np.eye(3))
+                if kind == "revolute":
+                    rel = rot(x, theta[k])
+                elif kind == "universal":
+                    rel = rot(x, theta[k]) @ rot(y, theta[k + 1])
+                elif kind == "spherical":
+                    w = theta[k:k + 3]
+                    a = float(np.linalg.norm(w))
+                    rel = rot(w / a, a) if a > 1e-300 else np.eye(3)
+                else:
+                    rel = np.eye(3)
+                k += sizes[kind]
+                f[new] = base @ rel
+            return f
+
+        def residual(theta):
+            f = frames(theta)
+            out = []
+            for j in closers:
+                fa = f.get(body_of[j.links[0][0]], np.eye(3))
+                fb = f.get(body_of[j.links[1][0]], np.eye(3))
+                out += self.loop_residual(j, fa.tolist(), fb.tolist())
+            return np.array(out)
+
+        from scipy.optimize import least_squares
+        rng = np.random.default_rng(15)
+        best = None
+        for attempt in range(40):
+            theta = np.zeros(n) if attempt == 0 else rng.uniform(-np.pi, np.pi, n)
+            fit = least_squares(residual, theta, xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                                max_nfev=200 * (n + 1))
+            worst = float(np.max(np.abs(residual(fit.x))))
+            if best is None or worst < best[0]:
+                best = (worst, fit.x)
+            if worst < 1e-12:
+                break
+        if best[0] > 1e-12:
+            return []  # the located error of the first joint that does not close, below
+        f = frames(best[1])
+        for body, fb in f.items():
+            if body != "ground":
+                c_of[body] = _matmul(c_of[body], _transpose(fb.tolist()))
+        return bad
 
     def vec(self, p) -> str:
         """A point or direction of a body's frame as the text writes it: in a planar import,
