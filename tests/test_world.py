@@ -45,7 +45,6 @@ REFUSED = {
     "ParallelPlatform__Rotational": ("the range of a spherical joint", 63),
     "SingleJoint__in_patch": ("'in_patch'", 74),
     "SingleJoint__spherical": ("the range of a spherical joint", 12),
-    "SingleJoint__universal": ("the range of a universal joint", 109),
     "Trisector__Trisector": ("vertex number of the link's mesh", 76),
     "UPU3__UPU3_Tsai": ("[EQUATIONS]", 194),
 }
@@ -268,7 +267,20 @@ def ours(name: str, path=None):
     return _CACHE[name]
 
 
-ACCEPTED = [n for n in NAMES if n not in REFUSED]
+#: Imported, but CuikSuite wrote no equations for them (its .param does not parse).
+NO_EQUATIONS = {"SingleJoint__universal"}
+
+ACCEPTED = [n for n in NAMES if n not in REFUSED and n not in NO_EQUATIONS]
+
+
+def test_universal_example_with_ranges_checks(mbslc):
+    """SingleJoint/universal.world: a universal joint with both ranges, as two limits."""
+    path = world_file("SingleJoint__universal")
+    imported = import_text(read_source(str(path)), str(path))
+    assert "limit j1_1 in" in imported.text and "limit j1_2 in" in imported.text
+    code, out, err = mbslc("check", str(path))
+    assert code == 0, err
+    assert "(no redundant equation)" in out and "mobility (numerical): 2" in out, out
 
 
 @pytest.mark.parametrize("name", ACCEPTED)
@@ -626,3 +638,41 @@ def test_a_range_of_one_value_is_a_located_error(tmp_path):
             """, tmp_path)
     d = info.value.diagnostic
     assert "is one value, 0.3 (the joint held still)" in d.message and d.span.line == 6
+
+
+@pytest.mark.parametrize("r0, range2, r1", [((0, 0, 1), (0.2, 1.2), (0, 0, 1)),
+                                            ((0, 1, 0), (-1.0, 0.3), (1, 0, 0))])
+def test_universal_ranges_are_cuiksuites(tmp_path, r0, range2, r1):
+    """A universal joint's two ranges (our own snippet, asymmetric ranges, references at an
+    angle to the other axis), checked against CuikSuite's own construction (joint.c): each
+    range centred, the first reference turned about the first axis by its centre c1, the
+    second about the second axis by minus c2, then cos(R_B·n1, R_A·r0') >= cos(h1) and
+    cos(R_A·n0, R_B·r1') >= cos(h2). At our assembled configurations both hold, and both
+    angles sweep most of their ranges (so the limits are neither too wide nor too narrow:
+    a sign of an offset turned the wrong way moves the set off the range)."""
+    from mbsl.frontend.urdf import _axis_rotation
+    path = tmp_path / "u.world"
+    path.write_text("[LINKS]\nbase\narm\n[JOINTS]\n"
+                    "universal: base (0,0,0) (1,0,0) arm (0,0,0) (0,1,0)\n"
+                    f"  range [-0.4, 0.9] +{r0} [{range2[0]}, {range2[1]}] +{r1}\n")
+    imported, system = ours(f"universal {r0} {range2} {r1}", path)
+    assert "limit j1_1 in" in imported.text and "limit j1_2 in" in imported.text
+    num, configs = assembled_configurations(system, count=10)
+    assert len(configs) == 10
+    r0, r1 = np.array(r0, dtype=float), np.array(r1, dtype=float)
+    n0, n1 = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+    ranges = [(-0.4, 0.9), range2]
+    (c1, h1), (c2, h2) = (((lo + hi) / 2, (hi - lo) / 2) for lo, hi in ranges)
+    r0c = np.array(_axis_rotation(list(n0), c1)) @ r0
+    r1c = np.array(_axis_rotation(list(n1), -c2)) @ r1
+    seen = [[], []]
+    for q in configs:
+        f = _frames(num.names, imported, q, system)
+        (ra, _), (rb, _) = f["base"], f["arm"]
+        cos0 = (rb @ n1) @ (ra @ r0c)
+        cos1 = (ra @ n0) @ (rb @ r1c)
+        assert cos0 >= np.cos(h1) - 1e-9 and cos1 >= np.cos(h2) - 1e-9, (cos0, cos1)
+        seen[0].append(np.arccos(min(1.0, cos0)))
+        seen[1].append(np.arccos(min(1.0, cos1)))
+    # the angles off each range's centre reach well across its half-width
+    assert max(seen[0]) > 0.6 * h1 and max(seen[1]) > 0.6 * h2, seen

@@ -1234,8 +1234,7 @@ class _Writer:
                 self.emit(f"universal {name}: {ea} -- {eb} axes {vec(a0)}, {vec(a1)}", j.token,
                           desc, j.end)
                 if j.range is not None:
-                    raise self.error("the range of a universal joint is not supported yet "
-                                     "(its two angles' references)", j.range_token)
+                    limits += self.universal_limits(j, name, a0, a1, a, b)
             elif j.kind == "sph_sph":
                 self.emit(f"rod {name}: {ea} -- {eb} length {num(j.length)}", j.token,
                           f"sph_sph {j.name}", j.end)
@@ -1476,24 +1475,39 @@ class _Writer:
         _, r, _ = self.placement[link]
         return _matmul(r, _transpose(self.m_of(link)))
 
-    def revolute_limit(self, j: Joint, name: str, axis, a: str, b: str, sign: int = 1) -> str:
-        """The limit of CuikSuite's range on our joint angle; sign -1 where our angle turns
-        about minus the joint's axis (a planar import)."""
-        lo, hi = j.range
-        if hi - lo >= 2 * math.pi - 1e-12:
-            self.notes.append(_note(f"no limit for '{name}': its range [{num(lo)}, {num(hi)}] "
-                                    "spans a full turn", self.span(j.range_token)))
-            return ""
+    def universal_limits(self, j: Joint, name: str, a0, a1, a: str, b: str) -> list:
+        """CuikSuite's two ranges of a universal joint as limits on our J_1, J_2 (joint.c:
+        NewUniversalJoint centres each range, turning the first reference about the first
+        axis by the centre and the second about the second axis by minus it;
+        GenerateJointRangeEquations bounds the cosines of the angles between the second
+        axis and the first reference, and between the first axis and the second reference).
+        So θ1, the angle from R_A·r0 to R_B·n1 about R_A·n0, lies in the first range, and
+        θ2, the angle from R_A·n0 to R_B·r1 about R_B·n1, in the second. With our
+        R_Aᵀ·R_B = Rot(A1, J_1)·Rot(A2, J_2) (the frames coinciding at zero), θ1 = J_1 + φ1
+        with φ1 the angle from r0 to A2 about A1, and θ2 = J_2 + φ2 with φ2 the angle from
+        A1 to r1 about A2."""
         r0 = _apply(self.m_of(a), _unit(j.refs[0]))
         r1 = _apply(self.m_of(b), _unit(j.refs[1]))
-        for r, t in ((r0, a), (r1, b)):
+        for r, axis, t in ((r0, a0, a), (r1, a1, b)):
             if abs(_dot(r, axis)) > 1e-6:
-                raise self.error(f"the reference vector on '{t}' is not perpendicular to the "
-                                 "joint's axis (CuikSuite refuses it too)", j.range_token)
-        # θ (CuikSuite's) = J + φ, φ the angle from r0 to r1 about the axis at J = 0
-        phi = math.atan2(_dot(axis, _cross(r0, r1)), _dot(r0, r1))
-        if abs(phi) < 1e-15:
-            phi = 0.0
+                raise self.error(f"the reference vector on '{t}' is not perpendicular to its "
+                                 "axis of the universal joint (CuikSuite refuses it too)",
+                                 j.range_token)
+        out = []
+        for k, (rng, phi) in enumerate(((j.range, _angle(a0, r0, a1)),
+                                        (j.ranges2, _angle(a1, a0, r1))), 1):
+            text = self.angle_limit(f"{name}_{k}", rng, phi, 1, j.range_token)
+            if text:
+                out.append((j, f"{name}_{k}", text))
+        return out
+
+    def angle_limit(self, name: str, rng, phi: float, sign: int, token: Token) -> str:
+        """limit NAME for CuikSuite's angle θ = sign·J + φ in rng (empty: a full turn)."""
+        lo, hi = rng
+        if hi - lo >= 2 * math.pi - 1e-12:
+            self.notes.append(_note(f"no limit for '{name}': its range [{num(lo)}, {num(hi)}] "
+                                    "spans a full turn", self.span(token)))
+            return ""
         lo2, hi2 = lo - phi, hi - phi
         if sign < 0:
             lo2, hi2 = -hi2, -lo2
@@ -1501,6 +1515,27 @@ class _Writer:
         shift = 2 * math.pi * round(centre / (2 * math.pi))
         lo2, hi2 = lo2 - shift, hi2 - shift
         return f"limit {name} in [{num(lo2)}, {num(hi2)}]"
+
+    def revolute_limit(self, j: Joint, name: str, axis, a: str, b: str, sign: int = 1) -> str:
+        """The limit of CuikSuite's range on our joint angle; sign -1 where our angle turns
+        about minus the joint's axis (a planar import)."""
+        lo, hi = j.range
+        if hi - lo >= 2 * math.pi - 1e-12:
+            return self.angle_limit(name, j.range, 0.0, sign, j.range_token)
+        r0 = _apply(self.m_of(a), _unit(j.refs[0]))
+        r1 = _apply(self.m_of(b), _unit(j.refs[1]))
+        for r, t in ((r0, a), (r1, b)):
+            if abs(_dot(r, axis)) > 1e-6:
+                raise self.error(f"the reference vector on '{t}' is not perpendicular to the "
+                                 "joint's axis (CuikSuite refuses it too)", j.range_token)
+        # θ (CuikSuite's) = J + φ, φ the angle from r0 to r1 about the axis at J = 0
+        return self.angle_limit(name, j.range, _angle(axis, r0, r1), sign, j.range_token)
+
+
+def _angle(axis, x, y) -> float:
+    """The angle from x to y about axis (both perpendicular to it); round-off 0 is 0."""
+    phi = math.atan2(_dot(axis, _cross(x, y)), _dot(x, y))
+    return 0.0 if abs(phi) < 1e-15 else phi
 
 
 def _vsub(p, q):
