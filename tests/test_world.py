@@ -42,9 +42,7 @@ WSSingularities__PlanarParallel Welding__Welding0D Welding__Welding1D""".split()
 
 #: The files we refuse, with the construct the located error names and its line.
 REFUSED = {
-    "ParallelPlatform__Rotational": ("the range of a spherical joint", 63),
     "SingleJoint__in_patch": ("'in_patch'", 74),
-    "SingleJoint__spherical": ("the range of a spherical joint", 12),
     "Trisector__Trisector": ("vertex number of the link's mesh", 76),
     "UPU3__UPU3_Tsai": ("[EQUATIONS]", 194),
 }
@@ -220,7 +218,10 @@ def _solve_rest(csys: NumericSystem, x: np.ndarray, free: list, rng) -> np.ndarr
     for attempt in range(20):
         y = x.copy()
         lo, hi = csys.lo[free], csys.hi[free]
-        y[free] = rng.uniform(np.maximum(lo, -2), np.minimum(hi, 2))
+        low, high = np.maximum(lo, -2), np.minimum(hi, 2)
+        far = low > high  # a range away from [-2, 2]: its first 4
+        low[far], high[far] = lo[far], np.minimum(hi[far], lo[far] + 4)
+        y[free] = rng.uniform(low, high)
         for _ in range(60):
             f = csys.F(y)
             if np.max(np.abs(f)) < 1e-13:
@@ -676,3 +677,25 @@ def test_universal_ranges_are_cuiksuites(tmp_path, r0, range2, r1):
         seen[1].append(np.arccos(min(1.0, cos1)))
     # the angles off each range's centre reach well across its half-width
     assert max(seen[0]) > 0.6 * h1 and max(seen[1]) > 0.6 * h2, seen
+
+
+def test_spherical_range_is_a_cone(tmp_path):
+    """A spherical joint's range α (our own snippet): CuikSuite bounds the cosine of the
+    angle between the two references by cos α (joint.c). At our configurations the angle
+    is at most α and comes close to it; Φ has no redundant equation (the cosine's upper
+    bound 2 is never active)."""
+    path = tmp_path / "s.world"
+    path.write_text("[LINKS]\nbase\narm\n[JOINTS]\n"
+                    "spherical: base (0,0,0) arm (1,0,0) range [0.7] +(0,0,2) +(0,1,1)\n")
+    imported, system = ours("spherical cone", path)
+    assert "limit cos_j1 in [0.7648421872844885, 2]" in imported.text
+    num, configs = assembled_configurations(system, count=10)
+    assert len(configs) == 10
+    angles = []
+    for q in configs:
+        assert numeric_rank(num.J(q)) == len(system.equations)
+        f = _frames(num.names, imported, q, system)
+        u = f["base"][0] @ np.array([0, 0, 1.0])
+        v = f["arm"][0] @ (np.array([0, 1.0, 1.0]) / np.sqrt(2))
+        angles.append(np.arccos(np.clip(u @ v, -1, 1)))
+    assert max(angles) <= 0.7 + 1e-9 and max(angles) > 0.5, angles

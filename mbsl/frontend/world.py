@@ -22,8 +22,13 @@ GenerateJointRangeEquations): each link L has a frame, a rotation R_L.
   range and bounds the cosine of θ - centre: the same set modulo 2π).
 - ``prismatic: A p0 p1 B p2 p3 range [lo, hi]``: R_A = R_B and B's p2 is at
   A's p0 + d·n0, d in [lo, hi].
-- ``spherical: A p0 B p2``: the points coincide.
+- ``spherical: A p0 B p2``: the points coincide. ``range [α] r0 r1``: the angle
+  between R_A·r0 and R_B·r1 is at most α (a cone), written as a variable, the
+  cosine of that angle, limited to [cos α, 2] (cone_limit).
 - ``universal: A p0 p1 B p2 p3``: the points coincide and R_A·n0 ⟂ R_B·n1.
+  ``range [lo1, hi1] r0 [lo2, hi2] r1``: the angle from R_A·r0 to R_B·n1 about
+  R_A·n0, and from R_A·n0 to R_B·r1 about R_B·n1, in the two ranges (limits on
+  J_1 and J_2: universal_limits).
 - ``fix: A B T``: R_B = R_A·rot(T), B's origin = A's origin + R_A·trans(T),
   T a product of Tx, Ty, Tz, Txyz, Rx, Ry, Rz, Tr(...) and Id (left to right).
 - ``sph_sph NAME: A p0 B p2 length L``: a bar of length L (MBSL ``rod``).
@@ -193,6 +198,7 @@ class Joint:
     ranges2: Optional[tuple] = None      # universal: the second range
     transform: Optional[tuple] = None    # fix: (R, t)
     length: Optional[float] = None
+    cone: Optional[float] = None         # spherical: the range, the largest angle between refs
     extra: list = field(default_factory=list)  # (construct, token) we cannot express
 
 
@@ -721,13 +727,12 @@ class _Parser:
             j.links, j.points = (a, b), [p0, None, p2, None]
             if self.is_kw("RANGE"):
                 t = self.next()
-                self.expect_op("[")
-                self.expr()
-                self.expect_op("]")
-                self.rpointp(p0), self.rpointp(p2)
+                self.expect_op("[", "to open a spherical joint's range [angle]")
+                j.cone = self.expr()
+                self.expect_op("]", "to close a spherical joint's range [angle]")
+                j.range_token = t
+                j.refs = [self.rpointp(p0), self.rpointp(p2)]
                 self.avoid_limits(j)
-                j.extra.append(("the range of a spherical joint (a cone: MBSL limits no "
-                                "spherical joint)", t))
         elif kind in ("sph_sph", "sph_prs_sph"):
             a = self.link_ref(f"the first of a {kind} joint")
             p0 = self.jpoint(kw)
@@ -1224,6 +1229,8 @@ class _Writer:
                 limits.append((j, name, f"limit {name} in [{num(lo)}, {num(hi)}]"))
             elif j.kind == "spherical":
                 self.emit(f"spherical {name}: {ea} -- {eb}", j.token, desc, j.end)
+                if j.cone is not None:
+                    limits += self.cone_limit(j, name, names)
             elif j.kind == "universal":
                 if abs(_dot(a0, a1)) > TOL and id(j) not in tree:
                     raise self.error(
@@ -1474,6 +1481,50 @@ class _Writer:
         # C = R_root·M_rootᵀ... the body's C: M_link = Cᵀ R_link  =>  C = R_link·M_linkᵀ
         _, r, _ = self.placement[link]
         return _matmul(r, _transpose(self.m_of(link)))
+
+    def cone_limit(self, j: Joint, name: str, names) -> list:
+        """CuikSuite's range of a spherical joint (joint.c: the interval [-α, α], its cosine
+        [cos α, 1] bounding the cosine of the angle between the two bodies' reference
+        vectors): a cone of half-angle α. MBSL limits no spherical joint, so the cosine is a
+        variable defined by the reference vectors' tips (points at unit distance from the
+        joint's centre), limited to [cos α, 2]: the upper bound is never reached (a cosine
+        is at most 1), so only the cone's boundary limits it and no spurious boundary is
+        added where the references align."""
+        alpha = j.cone
+        if alpha >= math.pi - 1e-12:
+            self.notes.append(_note(f"no limit for '{name}': its range {num(alpha)} allows "
+                                    "every direction", self.span(j.range_token)))
+            return []
+        if not alpha > 0:
+            raise self.error(f"the range of a spherical joint must be a positive angle, got "
+                             f"{num(alpha)}", j.range_token)
+        (a, _), (b, _) = j.links
+        for r, t in zip(j.refs, (a, b)):
+            if _norm(r) < TOL:
+                raise self.error(f"a null reference vector on '{t}'", j.range_token)
+
+        def fresh(base, kind):
+            got = names.take(base, kind, kind)
+            if names.renames and names.renames[-1][1] == base:
+                names.renames.pop()
+            return got
+
+        centre, tip0, tip1 = (fresh(f"{name}_{k}", "point") for k in ("centre", "ref0", "ref1"))
+        cos = fresh(f"cos_{name}", "joint")
+        ba, bb = self.body_of[a], self.body_of[b]
+        p0, p2 = j.points[0], j.points[2]
+        tips = [self.local(a, [x + y for x, y in zip(p0, _unit(j.refs[0]))]),
+                self.local(b, [x + y for x, y in zip(p2, _unit(j.refs[1]))])]
+        t = j.range_token
+        self.emit(f"point {centre} = {ba}{vec(self.local(a, p0))}, {tip0} = {ba}{vec(tips[0])}, "
+                  f"{tip1} = {bb}{vec(tips[1])}", t,
+                  f"the centre of {name} and its reference vectors' tips (unit)")
+        self.emit(f"var {cos} in [-1, 2]", t,
+                  f"the cosine of the angle between {name}'s reference vectors")
+        dot = " + ".join(f"({tip0}.{c} - {centre}.{c})*({tip1}.{c} - {centre}.{c})"
+                         for c in "xyz")
+        self.emit(f"eq {cos} = {dot}", t, f"the cosine between {name}'s references")
+        return [(j, cos, f"limit {cos} in [{num(math.cos(alpha))}, 2]")]
 
     def universal_limits(self, j: Joint, name: str, a0, a1, a: str, b: str) -> list:
         """CuikSuite's two ranges of a universal joint as limits on our J_1, J_2 (joint.c:
