@@ -413,7 +413,8 @@ def test_planar_parallel_is_the_planar_stewart():
 
 
 @pytest.mark.parametrize("name", ["FourBars__FourBars", "FiveBars__FiveBars",
-                                  "WSSingularities__PlanarParallel", "DoubleButterfly__DoubleButterfly"])
+                                  "WSSingularities__PlanarParallel",
+                                  "DoubleButterfly__DoubleButterfly"])
 def test_planar_linkages_are_planar_with_no_redundant_equation(name, mbslc):
     """In space their parallel axes made them overconstrained; in the plane they are not."""
     assert "\nplanar\n" in import_text(read_source(str(world_file(name))),
@@ -612,7 +613,8 @@ def test_a_limit_on_a_loop_closing_joint(tmp_path):
         [JOINTS]
         revolute: base (0,0,0) (0,0,1) crank (0,0,0) (0,0,1)
         revolute: crank (1,0,0) (1,0,1) coupler (0,0,0) (0,0,1)
-        revolute: coupler (3,0,0) (3,0,1) rocker (2.5,0,0) (2.5,0,1) range [0.5, 2.5] +(1,0,0) +(1,0,0)
+        revolute: coupler (3,0,0) (3,0,1) rocker (2.5,0,0) (2.5,0,1)
+                  range [0.5, 2.5] +(1,0,0) +(1,0,0)
         revolute: base (3,0,0) (3,0,1) rocker (0,0,0) (0,0,1)
         """, tmp_path)
     assert "revolute j3: coupler(3, 0) -- rocker(2.5, 0) as (c_j3, s_j3)" in imported.text

@@ -48,10 +48,10 @@ molecule's ring, arms holding one object), the bodies' orientations are
 solved for numerically by turning the tree's joints until every loop closes,
 and the frames are taken there (assemble); a loop no turn closes is a located
 error. A limited revolute joint on a loop is named ``as (c_J, s_J)``, so that
-its angle is a variable even where it closes the loop. Links joined by ``fix`` are one body (the
-child's points mapped through T); every such link's origin is also a point
-named after it, so ``--wrt end_effector.x`` works for a link folded into
-another.
+its angle is a variable even where it closes the loop. Links joined by
+``fix`` are one body (the child's points mapped through T); every such
+link's origin is also a point named after it, so ``--wrt end_effector.x``
+works for a link folded into another.
 
 A planar linkage (every joint revolute or prismatic, every body joined to the
 ground through them, every revolute axis ±n in its bodies' frames, every
