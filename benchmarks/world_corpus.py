@@ -28,7 +28,7 @@ CONSTRUCTS = [
     ("tensegrity (spring, cable)", "tensegrity"), ("in_patch", "'in_patch'"),
     ("spherical range", "range of a spherical"), ("universal range", "range of a universal"),
     ("mesh vertex as a point", "vertex number"), ("a loop that cannot close", "closes a loop"),
-    ("a range of one value", "is one value"),
+    ("a range of one value", "is one value"), ("not connected", "connected to nothing"),
     ("parameter()", "parameter("), ("bound needed", "bound "),
 ]
 

@@ -629,18 +629,35 @@ def test_a_limit_on_a_loop_closing_joint(tmp_path):
     assert max(got) - min(got) > 0.5, got
 
 
-def test_a_range_of_one_value_is_a_located_error(tmp_path):
-    with pytest.raises(MbslError) as info:
-        _own("""
-            [LINKS]
-            base
-            arm
-            [JOINTS]
-            revolute: base (0,0,0) (0,0,1) arm (0,0,0) (0,0,1)
-                      range [0.3, 0.3] +(1,0,0) +(1,0,0)
-            """, tmp_path)
-    d = info.value.diagnostic
-    assert "is one value, 0.3 (the joint held still)" in d.message and d.span.line == 6
+@pytest.mark.parametrize("axis, refs", [("(0,0,1)", "+(1,0,0) +(1,0,0)"),
+                                        ("(0,0,-1)", "+(0,1,0) +(1,0,0)")])
+def test_a_range_of_one_value_holds_the_joint_still(tmp_path, axis, refs):
+    """A revolute joint whose range is one value (CuikSuite: the cosine off the centre in
+    [1, 1]) is a fix joint at that angle: at our configurations the second link is at
+    CuikSuite's angle 0.3 from the first (from R_a·r0 to R_b·r1 about R_a·n0), the joint's
+    points coincide, and the mechanism keeps the first joint's one freedom."""
+    imported, system = _own(f"""
+        [LINKS]
+        base
+        a
+        b
+        [JOINTS]
+        revolute: base (0,0,0) +{axis} a (0,0,0) +{axis}
+        revolute: a (2,0,0) +{axis} b (0,0,0) +{axis}
+                  range [0.3, 0.3] {refs}
+        """, tmp_path)
+    assert "\nbody b" not in imported.text
+    assert any("holds this joint still" in n.message for n in imported.notes)
+    num, configs = assembled_configurations(system, count=5)
+    assert len(configs) == 5 and num.n - numeric_rank(num.J(configs[0])) == 1
+    n = np.array(eval(axis), dtype=float)
+    r0, r1 = (np.array(eval(r.strip("+")), dtype=float) for r in refs.split())
+    for q in configs:
+        f = _frames(num.names, imported, q, system)
+        (ra, oa), (rb, ob) = f["a"], f["b"]
+        assert abs(_cuik_angle(ra, n, r0, rb, r1) - 0.3) < 1e-9
+        assert np.allclose(oa + ra @ [2, 0, 0], ob, atol=1e-9)
+        assert np.allclose(ra @ n, rb @ n, atol=1e-9)
 
 
 @pytest.mark.parametrize("r0, range2, r1", [((0, 0, 1), (0.2, 1.2), (0, 0, 1)),

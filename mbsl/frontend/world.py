@@ -952,10 +952,7 @@ class _Writer:
                 raise self.error(f"{what} cannot be expressed", t)
             if j.kind in ("revolute", "prismatic", "sph_prs_sph") and j.range is not None \
                     and j.range[1] - j.range[0] <= 1e-12 * max(1.0, abs(j.range[0])):
-                raise self.error(
-                    f"the range of this {j.kind} joint is one value, {num(j.range[0])} (the "
-                    "joint held still): an MBSL limit needs lo < hi; hold it with a 'fix' "
-                    "joint, or widen the range", j.range_token)
+                self.hold_still(j)
         ground = w.links[0].name
         names = _Names()
         by_name = {l.name: l for l in w.links}
@@ -1287,6 +1284,41 @@ class _Writer:
                                               self.local(l.name, [0.0, 0.0, 0.0]))
                                      for l in w.links},
                         ground, link_names, plane)
+
+    def hold_still(self, j: Joint) -> None:
+        """A joint whose range is one value is held still (CuikSuite's cosine of the angle
+        off the centre in [1, 1], a slide of one length): a revolute or prismatic one
+        becomes a 'fix' joint at that angle or length, a sph_prs_sph leg a rod of that
+        length, with a note. R_B = R_A·Q and B's origin at A's + R_A·t, where for a
+        revolute joint Q takes n1 to n0 and turns r1 to r0 turned by the angle about n0
+        (the angle from R_A·r0 to R_B·r1 about the axis is the value), and t = p0 - Q·p2."""
+        value = j.range[0]
+        p0, p1, p2, p3 = j.points[:4] if j.kind != "sph_prs_sph" else (j.points[0], None,
+                                                                        j.points[2], None)
+        if j.kind == "sph_prs_sph":
+            if not value > 0:
+                raise self.error(f"the range of '{j.name}' is one value, {num(value)}: a leg "
+                                 "of no length", j.range_token)
+            j.kind, j.length, j.range = "sph_sph", value, None
+            what = f"a rod of length {num(value)}"
+        elif j.kind == "prismatic":
+            n0 = _unit(_vsub(p1, p0))
+            t = _vsub([a + value * b for a, b in zip(p0, n0)], p2)
+            j.kind, j.transform = "fix", ([r[:] for r in IDENTITY], t)
+            what = f"a fix joint at {num(value)} along its axis"
+        else:
+            n0, n1 = _unit(_vsub(p1, p0)), _unit(_vsub(p3, p2))
+            r0, r1 = _unit(j.refs[0]), _unit(j.refs[1])
+            if abs(_dot(r0, n0)) > 1e-6 or abs(_dot(r1, n1)) > 1e-6:
+                raise self.error("a reference vector is not perpendicular to the joint's axis "
+                                 "(CuikSuite refuses it too)", j.range_token)
+            frame0 = _transpose([n0, r0, _cross(n0, r0)])  # columns
+            frame1 = [n1, r1, _cross(n1, r1)]  # rows: its transpose
+            q = _matmul(_axis_rotation(n0, value), _matmul(frame0, frame1))
+            j.kind, j.transform = "fix", (q, _vsub(p0, _apply(q, p2)))
+            what = f"a fix joint at the angle {num(value)}"
+        self.w.notes.append((f"a range of one value holds this joint still: imported as {what}",
+                             j.range_token))
 
     def _axes(self, j: Joint) -> tuple:
         """A revolute or universal joint's axes in its two bodies' frames."""
