@@ -29,6 +29,9 @@ GenerateJointRangeEquations): each link L has a frame, a rotation R_L.
   ``range [lo1, hi1] r0 [lo2, hi2] r1``: the angle from R_A·r0 to R_B·n1 about
   R_A·n0, and from R_A·n0 to R_B·r1 about R_B·n1, in the two ranges (limits on
   J_1 and J_2: universal_limits).
+- A range of one value holds its joint still: a revolute or prismatic joint
+  becomes a ``fix`` at that angle or length, a ``sph_prs_sph`` a rod
+  (hold_still).
 - ``fix: A B T``: R_B = R_A·rot(T), B's origin = A's origin + R_A·trans(T),
   T a product of Tx, Ty, Tz, Txyz, Rx, Ry, Rz, Tr(...) and Id (left to right).
 - ``sph_sph NAME: A p0 B p2 length L``: a bar of length L (MBSL ``rod``).
