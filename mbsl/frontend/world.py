@@ -22,8 +22,16 @@ GenerateJointRangeEquations): each link L has a frame, a rotation R_L.
   range and bounds the cosine of θ - centre: the same set modulo 2π).
 - ``prismatic: A p0 p1 B p2 p3 range [lo, hi]``: R_A = R_B and B's p2 is at
   A's p0 + d·n0, d in [lo, hi].
-- ``spherical: A p0 B p2``: the points coincide.
+- ``spherical: A p0 B p2``: the points coincide. ``range [α] r0 r1``: the angle
+  between R_A·r0 and R_B·r1 is at most α (a cone), written as a variable, the
+  cosine of that angle, limited to [cos α, 2] (cone_limit).
 - ``universal: A p0 p1 B p2 p3``: the points coincide and R_A·n0 ⟂ R_B·n1.
+  ``range [lo1, hi1] r0 [lo2, hi2] r1``: the angle from R_A·r0 to R_B·n1 about
+  R_A·n0, and from R_A·n0 to R_B·r1 about R_B·n1, in the two ranges (limits on
+  J_1 and J_2: universal_limits).
+- A range of one value holds its joint still: a revolute or prismatic joint
+  becomes a ``fix`` at that angle or length, a ``sph_prs_sph`` a rod
+  (hold_still).
 - ``fix: A B T``: R_B = R_A·rot(T), B's origin = A's origin + R_A·trans(T),
   T a product of Tx, Ty, Tz, Txyz, Rx, Ry, Rz, Tr(...) and Id (left to right).
 - ``sph_sph NAME: A p0 B p2 length L``: a bar of length L (MBSL ``rod``).
@@ -37,11 +45,23 @@ MBSL body's frame is its link's frame times a constant rotation C (C = I
 where the file's frames already agree, which is the common case): the
 ground's is the identity and, along a spanning tree of the joints from the
 ground, each child's is the smallest turn that lines its joint's axis up
-with its parent's. A joint closing a loop whose axes do not agree in those
-frames is a located error. Links joined by ``fix`` are one body (the
-child's points mapped through T); every such link's origin is also a point
-named after it, so ``--wrt end_effector.x`` works for a link folded into
-another.
+with its parent's. Where a joint closing a loop does not hold in those
+frames (the file draws its links in a pose that does not close the loop: a
+molecule's ring, arms holding one object), the bodies' orientations are
+solved for numerically by turning the tree's joints until every loop closes,
+and the frames are taken there (assemble); a loop no turn closes is a located
+error. A limited revolute joint on a loop is named ``as (c_J, s_J)``, so that
+its angle is a variable even where it closes the loop. Links joined by
+``fix`` are one body (the child's points mapped through T); every such
+link's origin is also a point named after it, so ``--wrt end_effector.x``
+works for a link folded into another.
+
+A planar linkage (every joint revolute or prismatic, every body joined to the
+ground through them, every revolute axis ±n in its bodies' frames, every
+slide across n: its bodies only turn about n, in every configuration) is
+written ``planar`` in the plane perpendicular to n (Plane): in space its
+parallel axes would make every loop overconstrained. Where a joint's axis is
+-n, CuikSuite's angle is minus ours, and its range is turned round.
 """
 
 from __future__ import annotations
@@ -181,6 +201,7 @@ class Joint:
     ranges2: Optional[tuple] = None      # universal: the second range
     transform: Optional[tuple] = None    # fix: (R, t)
     length: Optional[float] = None
+    cone: Optional[float] = None         # spherical: the range, the largest angle between refs
     extra: list = field(default_factory=list)  # (construct, token) we cannot express
 
 
@@ -709,13 +730,12 @@ class _Parser:
             j.links, j.points = (a, b), [p0, None, p2, None]
             if self.is_kw("RANGE"):
                 t = self.next()
-                self.expect_op("[")
-                self.expr()
-                self.expect_op("]")
-                self.rpointp(p0), self.rpointp(p2)
+                self.expect_op("[", "to open a spherical joint's range [angle]")
+                j.cone = self.expr()
+                self.expect_op("]", "to close a spherical joint's range [angle]")
+                j.range_token = t
+                j.refs = [self.rpointp(p0), self.rpointp(p2)]
                 self.avoid_limits(j)
-                j.extra.append(("the range of a spherical joint (a cone: MBSL limits no "
-                                "spherical joint)", t))
         elif kind in ("sph_sph", "sph_prs_sph"):
             a = self.link_ref(f"the first of a {kind} joint")
             p0 = self.jpoint(kw)
@@ -816,6 +836,54 @@ class Imported:
     placement: dict = field(default_factory=dict)
     ground: str = ""
     mbsl_names: dict = field(default_factory=dict)  # link -> MBSL body or point name
+    plane: Optional["Plane"] = None  # a planar import: its plane (else spatial)
+
+
+_AXES = {(0, 0, 1): "z", (0, 0, -1): "-z", (0, 1, 0): "y", (0, -1, 0): "-y", (1, 0, 0): "x",
+         (-1, 0, 0): "-x"}
+
+
+@dataclass
+class Plane:
+    """The plane of a planar import, in the world frame: MBSL's planar (x, y) of a point p
+    (in any body's frame) are (e1·p, e2·p), its angles turn about normal = e1 × e2, and
+    heights[body] is the constant coordinate of the body's origin along the normal (a
+    body's frame turns about the normal alone)."""
+
+    e1: list
+    e2: list
+    normal: list
+    heights: dict = field(default_factory=dict)
+
+    @staticmethod
+    def about(n) -> "Plane":
+        """The plane perpendicular to n: for a world axis, the two others in order (x–y
+        about +z, x–z about -y, y–z about +x), so that a file's coordinates read as they are
+        in the plane."""
+        k = max(range(3), key=lambda i: abs(n[i]))
+        e = [[1.0 if i == m else 0.0 for i in range(3)] for m in range(3)]
+        if abs(abs(n[k]) - 1) <= TOL:
+            a, b = [e[m] for m in range(3) if m != k]
+            return Plane(a, b, _cross(a, b))
+        normal = _unit(n)
+        e1 = _unit(_cross(e[min(range(3), key=lambda i: abs(n[i]))], normal))
+        return Plane(e1, _cross(normal, e1), normal)
+
+    def project(self, p) -> list:
+        return _clean([_dot(self.e1, p), _dot(self.e2, p)])
+
+    def name(self, v) -> str:
+        key = tuple(int(x) if x in (0.0, 1.0, -1.0) else None for x in _clean(v))
+        return _AXES.get(key, vec(v))
+
+    def comment(self) -> list:
+        x, y = self.name(self.e1), self.name(self.e2)
+        n = self.name(self.normal)
+        return [f"# Planar: every revolute axis is ±{n.lstrip('-')} and prismatic joints slide "
+                "across it, so the",
+                f"# linkage moves in a plane: MBSL's (x, y) are world ({x}, {y}), its angles "
+                f"turn about {n}",
+                "# (where a joint's axis is the opposite, CuikSuite's angle is minus ours)."]
 
 
 def decode(data: bytes) -> str:
@@ -885,6 +953,9 @@ class _Writer:
                                  "counterpart", j.token)
             for what, t in j.extra:
                 raise self.error(f"{what} cannot be expressed", t)
+            if j.kind in ("revolute", "prismatic", "sph_prs_sph") and j.range is not None \
+                    and j.range[1] - j.range[0] <= 1e-12 * max(1.0, abs(j.range[0])):
+                self.hold_still(j)
         ground = w.links[0].name
         names = _Names()
         by_name = {l.name: l for l in w.links}
@@ -992,6 +1063,7 @@ class _Writer:
             return _clean(_apply(m_of(link), n))
 
         tree = set()
+        edges = []  # the tree's joints, (joint, known link, new link), in order
         while True:
             cand = [j for j in kin if j.kind in order
                     and (body_of[j.links[0][0]] in c_of) != (body_of[j.links[1][0]] in c_of)]
@@ -1001,6 +1073,7 @@ class _Writer:
             tree.add(id(j))
             (a, _), (b, _) = j.links
             known, new = (a, b) if body_of[a] in c_of else (b, a)
+            edges.append((j, known, new))
             first = known == a
             _, r_new, _ = placement[new]
             if j.kind == "spherical":
@@ -1028,10 +1101,13 @@ class _Writer:
                     s = _turn(_unit(x), target)
                 c = _transpose(s)
             c_of[body_of[new]] = [[v for v in row] for row in c]
+        reached = set(c_of)
         # bodies not reached by a joint of the tree: their own frames (floating)
         for l in w.links:
             c_of.setdefault(body_of[l.name], [r[:] for r in IDENTITY])
         self.body_of, self.m_of, self.placement = body_of, m_of, placement
+        self.assembled = self.assemble(kin, tree, edges, c_of)
+        self.plane = plane = self.find_plane(kin, set(body_of.values()) - reached)
         # ---- text
         mech = re.sub(r"[^A-Za-z0-9_]", "_", os.path.splitext(os.path.basename(self.file))[0])
         if not mech or not mech[0].isalpha() or mech in names.reserved:
@@ -1041,8 +1117,18 @@ class _Writer:
         self.emit("# Each body's frame is its link's frame times a constant rotation C (given")
         self.emit("# below where it is not the identity), so that joint axes agree in both")
         self.emit("# bodies' frames; links joined by 'fix' are one body.")
+        if self.assembled:
+            self.emit("# The file's links are drawn in a pose that does not close the loops of "
+                      "its joints")
+            lines = [str(j.token.line) for j in self.assembled]
+            self.emit(f"# at line{'s' if len(lines) > 1 else ''} " + ", ".join(lines)
+                      + ": the frames here are those of an assembled configuration (found")
+            self.emit("# numerically), where every joint's axes agree.")
+        if plane is not None:
+            for line in plane.comment():
+                self.emit(line)
         self.emit(f"mechanism {mech}")
-        self.emit("spatial")
+        self.emit("planar" if plane is not None else "spatial")
         joined = set()
         for j in w.joints:
             for (n, _) in j.links:
@@ -1066,9 +1152,24 @@ class _Writer:
                 p = self.local(l.name, [0.0, 0.0, 0.0])
                 fix = next(j for j in w.joints if j.kind == "fix" and l.name in
                            (j.links[0][0], j.links[1][0]))
-                self.emit(f"point {link_names[l.name]} = {body_of[l.name]}{vec(p)}", l.token,
+                self.emit(f"point {link_names[l.name]} = {body_of[l.name]}{self.vec(p)}", l.token,
                           f"link '{l.name}' fixed to {body_of[l.name]} (line {fix.token.line}):"
                           " its origin")
+        def on_loop(j):
+            """Whether j's bodies are joined without it (j lies on a loop)."""
+            seen, todo = {body_of[j.links[0][0]]}, [body_of[j.links[0][0]]]
+            while todo:
+                b = todo.pop()
+                for k in kin:
+                    if k is j:
+                        continue
+                    ends = {body_of[k.links[0][0]], body_of[k.links[1][0]]}
+                    if b in ends:
+                        for e in ends - seen:
+                            seen.add(e)
+                            todo.append(e)
+            return body_of[j.links[1][0]] in seen
+
         limits = []
         for j in kin:
             name = joint_names[id(j)]
@@ -1077,8 +1178,8 @@ class _Writer:
             if ba == bb:
                 raise self.error(f"{j.kind} joint between '{a}' and '{b}', which fix joints "
                                  "already hold together", j.token)
-            ea = f"{ba}{vec(self.local(a, j.points[0]))}"
-            eb = f"{bb}{vec(self.local(b, j.points[2]))}"
+            ea = f"{ba}{self.vec(self.local(a, j.points[0]))}"
+            eb = f"{bb}{self.vec(self.local(b, j.points[2]))}"
             desc = f"{j.kind} {a} -- {b}"
             if j.kind in ("revolute", "universal"):
                 n0 = _unit(_vsub(j.points[1], j.points[0]))
@@ -1091,43 +1192,56 @@ class _Writer:
             if j.kind == "revolute":
                 if max(abs(x - y) for x, y in zip(a0, a1)) > TOL:
                     raise self.error(
-                        f"revolute joint between '{a}' and '{b}' closes a loop whose axis is "
-                        f"{vec(a0)} in {ba}'s frame but {vec(a1)} in {bb}'s (the frames the "
-                        "spanning tree gave them): MBSL needs the same axis in both; not "
-                        "supported yet", j.token)
-                self.emit(f"revolute {name}: {ea} -- {eb} axis {vec(a0)}", j.token, desc,
-                          j.end)
+                        f"revolute joint between '{a}' and '{b}' closes a loop that cannot "
+                        f"close: its axis is {vec(a0)} in {ba}'s frame but {vec(a1)} in "
+                        f"{bb}'s (the frames the spanning tree gave them), and no turn of the "
+                        "loop's joints makes them agree (searched numerically)", j.token)
+                sign = 1
+                # a limited joint on a loop: its angle a variable (a loop-closing joint has
+                # none unless 'as' names it)
+                named = f" as (c_{name}, s_{name})" if j.range is not None \
+                    and j.range[1] - j.range[0] < 2 * math.pi - 1e-12 and on_loop(j) else ""
+                if plane is not None:
+                    sign = 1 if _dot(a0, plane.normal) > 0 else -1
+                    self.emit(f"revolute {name}: {ea} -- {eb}{named}", j.token, desc + (
+                        "" if sign > 0 else f" (axis {plane.name(a0)}: CuikSuite's angle is "
+                        "minus ours)"), j.end)
+                else:
+                    self.emit(f"revolute {name}: {ea} -- {eb} axis {vec(a0)}{named}", j.token,
+                              desc, j.end)
                 if j.range is not None:
-                    limits.append((j, name, self.revolute_limit(j, name, a0, a, b)))
-                elif j.refs is None or j.range is None:
-                    pass
+                    limits.append((j, name, self.revolute_limit(j, name, a0, a, b, sign)))
             elif j.kind == "prismatic":
                 ma, mb = m_of(a), m_of(b)
                 if max(abs(ma[i][k] - mb[i][k]) for i in range(3) for k in range(3)) > TOL:
                     raise self.error(
-                        f"prismatic joint between '{a}' and '{b}' closes a loop between bodies "
-                        "whose frames (as the spanning tree gave them) are not parallel: "
-                        "not supported yet", j.token)
+                        f"prismatic joint between '{a}' and '{b}' closes a loop that cannot "
+                        "close: its bodies' frames (as the spanning tree gave them) are not "
+                        "parallel, and no turn of the loop's joints makes them so (searched "
+                        "numerically)", j.token)
                 d = _vsub(j.points[1], j.points[0])
                 if _norm(d) < TOL:
                     raise self.error("prismatic joint with a null axis", j.token)
                 along = _clean(_apply(ma, _unit(d)))
-                self.emit(f"prismatic {name}: {ea} -- {eb} along {vec(along)}", j.token, desc,
-                          j.end)
+                self.emit(f"prismatic {name}: {ea} -- {eb} along {self.vec(along)}", j.token,
+                          desc, j.end)
                 lo, hi = j.range
                 limits.append((j, name, f"limit {name} in [{num(lo)}, {num(hi)}]"))
             elif j.kind == "spherical":
                 self.emit(f"spherical {name}: {ea} -- {eb}", j.token, desc, j.end)
+                if j.cone is not None:
+                    limits += self.cone_limit(j, name, names)
             elif j.kind == "universal":
                 if abs(_dot(a0, a1)) > TOL and id(j) not in tree:
                     raise self.error(
-                        f"universal joint between '{a}' and '{b}' closes a loop whose axes are "
-                        f"not perpendicular in the bodies' frames: not supported yet", j.token)
+                        f"universal joint between '{a}' and '{b}' closes a loop that cannot "
+                        "close: its axes are not perpendicular in the bodies' frames, and no "
+                        "turn of the loop's joints makes them so (searched numerically)",
+                        j.token)
                 self.emit(f"universal {name}: {ea} -- {eb} axes {vec(a0)}, {vec(a1)}", j.token,
                           desc, j.end)
                 if j.range is not None:
-                    raise self.error("the range of a universal joint is not supported yet "
-                                     "(its two angles' references)", j.range_token)
+                    limits += self.universal_limits(j, name, a0, a1, a, b)
             elif j.kind == "sph_sph":
                 self.emit(f"rod {name}: {ea} -- {eb} length {num(j.length)}", j.token,
                           f"sph_sph {j.name}", j.end)
@@ -1172,7 +1286,224 @@ class _Writer:
                         robot_span, {l.name: (body_of[l.name], m_of(l.name),
                                               self.local(l.name, [0.0, 0.0, 0.0]))
                                      for l in w.links},
-                        ground, link_names)
+                        ground, link_names, plane)
+
+    def hold_still(self, j: Joint) -> None:
+        """A joint whose range is one value is held still (CuikSuite's cosine of the angle
+        off the centre in [1, 1], a slide of one length): a revolute or prismatic one
+        becomes a 'fix' joint at that angle or length, a sph_prs_sph leg a rod of that
+        length, with a note. R_B = R_A·Q and B's origin at A's + R_A·t, where for a
+        revolute joint Q takes n1 to n0 and turns r1 to r0 turned by the angle about n0
+        (the angle from R_A·r0 to R_B·r1 about the axis is the value), and t = p0 - Q·p2."""
+        value = j.range[0]
+        p0, p1, p2, p3 = j.points[:4] if j.kind != "sph_prs_sph" else (j.points[0], None,
+                                                                        j.points[2], None)
+        if j.kind == "sph_prs_sph":
+            if not value > 0:
+                raise self.error(f"the range of '{j.name}' is one value, {num(value)}: a leg "
+                                 "of no length", j.range_token)
+            j.kind, j.length, j.range = "sph_sph", value, None
+            what = f"a rod of length {num(value)}"
+        elif j.kind == "prismatic":
+            n0 = _unit(_vsub(p1, p0))
+            t = _vsub([a + value * b for a, b in zip(p0, n0)], p2)
+            j.kind, j.transform = "fix", ([r[:] for r in IDENTITY], t)
+            what = f"a fix joint at {num(value)} along its axis"
+        else:
+            n0, n1 = _unit(_vsub(p1, p0)), _unit(_vsub(p3, p2))
+            r0, r1 = _unit(j.refs[0]), _unit(j.refs[1])
+            if abs(_dot(r0, n0)) > 1e-6 or abs(_dot(r1, n1)) > 1e-6:
+                raise self.error("a reference vector is not perpendicular to the joint's axis "
+                                 "(CuikSuite refuses it too)", j.range_token)
+            frame0 = _transpose([n0, r0, _cross(n0, r0)])  # columns
+            frame1 = [n1, r1, _cross(n1, r1)]  # rows: its transpose
+            q = _matmul(_axis_rotation(n0, value), _matmul(frame0, frame1))
+            j.kind, j.transform = "fix", (q, _vsub(p0, _apply(q, p2)))
+            what = f"a fix joint at the angle {num(value)}"
+        self.w.notes.append((f"a range of one value holds this joint still: imported as {what}",
+                             j.range_token))
+
+    def _axes(self, j: Joint) -> tuple:
+        """A revolute or universal joint's axes in its two bodies' frames."""
+        (a, _), (b, _) = j.links
+        return (_apply(self.m_of(a), _unit(_vsub(j.points[1], j.points[0]))),
+                _apply(self.m_of(b), _unit(_vsub(j.points[3], j.points[2]))))
+
+    def loop_residual(self, j: Joint, fa, fb) -> list:
+        """How far a joint off the tree is from holding, the bodies' frames turned by fa and
+        fb (rotations of their frames): axes apart, not perpendicular, frames apart."""
+        if j.kind == "revolute":
+            x, y = self._axes(j)
+            return _vsub(_apply(fa, x), _apply(fb, y))
+        if j.kind == "universal":
+            x, y = self._axes(j)
+            return [_dot(_apply(fa, x), _apply(fb, y))]
+        if j.kind == "prismatic":
+            (a, _), (b, _) = j.links
+            ma, mb = _matmul(fa, self.m_of(a)), _matmul(fb, self.m_of(b))
+            return [ma[i][k] - mb[i][k] for i in range(3) for k in range(3)]
+        return []
+
+    def assemble(self, kin: list, tree: set, edges: list, c_of: dict) -> list:
+        """Where a joint off the spanning tree does not hold in the tree's frames (the
+        file's links are drawn in a pose that does not close its loops: a molecule's ring,
+        two arms holding one object), find orientations of the bodies that close every loop,
+        turning each body's frame by F about its tree joints (the tree's joint angles,
+        Gauss-Newton from zero, then from random angles), and take the bodies' frames there:
+        C := C·Fᵀ, so every joint's axes agree in its bodies' frames. Positions need no
+        assembly (a joint's ends are points of its bodies' frames). The joints whose loops
+        were closed, or [] where the tree's frames already close them."""
+        closers = [j for j in kin if id(j) not in tree and j.kind in ("revolute", "universal",
+                                                                         "prismatic")]
+        for j in closers:
+            if j.kind in ("revolute", "universal") and min(
+                    _norm(_vsub(j.points[1], j.points[0])),
+                    _norm(_vsub(j.points[3], j.points[2]))) < TOL:
+                return []  # a null axis: an error below
+        eye = [r[:] for r in IDENTITY]
+        bad = [j for j in closers if max(map(abs, self.loop_residual(j, eye, eye)), default=0)
+               > TOL]
+        if not bad:
+            return []
+        import numpy as np
+        sizes = {"revolute": 1, "universal": 2, "spherical": 3, "prismatic": 0}
+        body_of = self.body_of
+        params = []  # per edge: (joint, known body, new body, axes in the known's frame...)
+        for j, known, new in edges:
+            if j.kind in ("revolute", "universal"):
+                x, y = self._axes(j)
+                first = known == j.links[0][0]
+                params.append((j.kind, body_of[known], body_of[new], x if first else y,
+                               y if first else x))
+            else:
+                params.append((j.kind, body_of[known], body_of[new], None, None))
+        n = sum(sizes[k] for k, *_ in params)
+
+        def rot(axis, angle):
+            return np.array(_axis_rotation(list(axis), float(angle)))
+
+        def frames(theta):
+            f = {"ground": np.eye(3)}
+            k = 0
+            for kind, known, new, x, y in params:
+                base = f.get(known, np.eye(3))
+                if kind == "revolute":
+                    rel = rot(x, theta[k])
+                elif kind == "universal":
+                    rel = rot(x, theta[k]) @ rot(y, theta[k + 1])
+                elif kind == "spherical":
+                    w = theta[k:k + 3]
+                    a = float(np.linalg.norm(w))
+                    rel = rot(w / a, a) if a > 1e-300 else np.eye(3)
+                else:
+                    rel = np.eye(3)
+                k += sizes[kind]
+                f[new] = base @ rel
+            return f
+
+        def residual(theta):
+            f = frames(theta)
+            out = []
+            for j in closers:
+                fa = f.get(body_of[j.links[0][0]], np.eye(3))
+                fb = f.get(body_of[j.links[1][0]], np.eye(3))
+                out += self.loop_residual(j, fa.tolist(), fb.tolist())
+            return np.array(out)
+
+        from scipy.optimize import least_squares
+        rng = np.random.default_rng(15)
+        best = None
+        for attempt in range(40):
+            theta = np.zeros(n) if attempt == 0 else rng.uniform(-np.pi, np.pi, n)
+            fit = least_squares(residual, theta, xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                                max_nfev=200 * (n + 1))
+            worst = float(np.max(np.abs(residual(fit.x))))
+            if best is None or worst < best[0]:
+                best = (worst, fit.x)
+            if worst < 1e-12:
+                break
+        if best[0] > 1e-12:
+            return []  # the located error of the first joint that does not close, below
+        f = frames(best[1])
+        for body, fb in f.items():
+            if body != "ground":
+                c_of[body] = _matmul(c_of[body], _transpose(fb.tolist()))
+        return bad
+
+    def vec(self, p) -> str:
+        """A point or direction of a body's frame as the text writes it: in a planar import,
+        its coordinates in the plane."""
+        return vec(p if self.plane is None else self.plane.project(p))
+
+    def find_plane(self, kin: list, floating: set) -> Optional["Plane"]:
+        """The plane of a planar linkage, or None. Planar: every joint is revolute or
+        prismatic, every body is joined to the ground through them, every revolute axis is
+        ±n in both its bodies' frames (one vector n for all; with the ground's frame the
+        world's, every body's frame then turns about n alone, in every configuration), and
+        every prismatic joint slides perpendicular to n between bodies of one orientation.
+        Every body then keeps a constant height along n (its joints' ends coincide), found
+        here along the joints; a joint whose ends are at different heights cannot close
+        (an error)."""
+        if floating or not kin or any(j.kind not in ("revolute", "prismatic") for j in kin):
+            return None
+        revs = [j for j in kin if j.kind == "revolute"]
+        if not revs:
+            return None
+
+        def axes(j):
+            out = []
+            for link, (p, q) in ((j.links[0][0], (0, 1)), (j.links[1][0], (2, 3))):
+                d = _vsub(j.points[q], j.points[p])
+                if _norm(d) < TOL:
+                    return None
+                out.append(_clean(_apply(self.m_of(link), _unit(d))))
+            return out
+
+        first = axes(revs[0])
+        if first is None:
+            return None
+        n = first[0]
+        for j in kin:
+            (a, _), (b, _) = j.links
+            if j.kind == "revolute":
+                got = axes(j)
+                if got is None or any(min(_norm(_vsub(x, n)), _norm(_vsub(x, [-v for v in n])))
+                                      > TOL for x in got):
+                    return None
+            else:
+                ma, mb = self.m_of(a), self.m_of(b)
+                d = _vsub(j.points[1], j.points[0])
+                if _norm(d) < TOL or max(abs(ma[i][k] - mb[i][k]) for i in range(3)
+                                         for k in range(3)) > TOL \
+                        or abs(_dot(_apply(ma, _unit(d)), n)) > TOL:
+                    return None
+        plane = Plane.about(n)
+        # heights along the normal: h(b) = h(a) + n·(end on a) - n·(end on b)
+        steps = []
+        for j in kin:
+            (a, _), (b, _) = j.links
+            ba, bb = self.body_of[a], self.body_of[b]
+            dh = _dot(plane.normal, self.local(a, j.points[0])) - \
+                _dot(plane.normal, self.local(b, j.points[2]))
+            steps.append((j, ba, bb, dh))
+        h = {"ground": 0.0}
+        changed = True
+        while changed:
+            changed = False
+            for j, ba, bb, dh in steps:
+                if ba in h and bb not in h:
+                    h[bb], changed = h[ba] + dh, True
+                elif bb in h and ba not in h:
+                    h[ba], changed = h[bb] - dh, True
+        for j, ba, bb, dh in steps:
+            if abs(h[ba] + dh - h[bb]) > 1e-9:
+                raise self.error(
+                    f"{j.kind} joint between '{j.links[0][0]}' and '{j.links[1][0]}' cannot "
+                    f"close: every axis is {plane.name(n)}, and its two ends are "
+                    f"{num(abs(h[ba] + dh - h[bb]))} apart along it in every configuration",
+                    j.token)
+        plane.heights = {b: (0.0 if abs(x) < 1e-15 else x) for b, x in h.items()}
+        return plane
 
     def local(self, link: str, p) -> list:
         """A point of a link, in its MBSL body's frame: Cᵀ·(t + R·p)."""
@@ -1186,12 +1517,97 @@ class _Writer:
         _, r, _ = self.placement[link]
         return _matmul(r, _transpose(self.m_of(link)))
 
-    def revolute_limit(self, j: Joint, name: str, axis, a: str, b: str) -> str:
-        lo, hi = j.range
+    def cone_limit(self, j: Joint, name: str, names) -> list:
+        """CuikSuite's range of a spherical joint (joint.c: the interval [-α, α], its cosine
+        [cos α, 1] bounding the cosine of the angle between the two bodies' reference
+        vectors): a cone of half-angle α. MBSL limits no spherical joint, so the cosine is a
+        variable defined by the reference vectors' tips (points at unit distance from the
+        joint's centre), limited to [cos α, 2]: the upper bound is never reached (a cosine
+        is at most 1), so only the cone's boundary limits it and no spurious boundary is
+        added where the references align."""
+        alpha = j.cone
+        if alpha >= math.pi - 1e-12:
+            self.notes.append(_note(f"no limit for '{name}': its range {num(alpha)} allows "
+                                    "every direction", self.span(j.range_token)))
+            return []
+        if not alpha > 0:
+            raise self.error(f"the range of a spherical joint must be a positive angle, got "
+                             f"{num(alpha)}", j.range_token)
+        (a, _), (b, _) = j.links
+        for r, t in zip(j.refs, (a, b)):
+            if _norm(r) < TOL:
+                raise self.error(f"a null reference vector on '{t}'", j.range_token)
+
+        def fresh(base, kind):
+            got = names.take(base, kind, kind)
+            if names.renames and names.renames[-1][1] == base:
+                names.renames.pop()
+            return got
+
+        centre, tip0, tip1 = (fresh(f"{name}_{k}", "point") for k in ("centre", "ref0", "ref1"))
+        cos = fresh(f"cos_{name}", "joint")
+        ba, bb = self.body_of[a], self.body_of[b]
+        p0, p2 = j.points[0], j.points[2]
+        tips = [self.local(a, [x + y for x, y in zip(p0, _unit(j.refs[0]))]),
+                self.local(b, [x + y for x, y in zip(p2, _unit(j.refs[1]))])]
+        t = j.range_token
+        self.emit(f"point {centre} = {ba}{vec(self.local(a, p0))}, {tip0} = {ba}{vec(tips[0])}, "
+                  f"{tip1} = {bb}{vec(tips[1])}", t,
+                  f"the centre of {name} and its reference vectors' tips (unit)")
+        self.emit(f"var {cos} in [-1, 2]", t,
+                  f"the cosine of the angle between {name}'s reference vectors")
+        dot = " + ".join(f"({tip0}.{c} - {centre}.{c})*({tip1}.{c} - {centre}.{c})"
+                         for c in "xyz")
+        self.emit(f"eq {cos} = {dot}", t, f"the cosine between {name}'s references")
+        return [(j, cos, f"limit {cos} in [{num(math.cos(alpha))}, 2]")]
+
+    def universal_limits(self, j: Joint, name: str, a0, a1, a: str, b: str) -> list:
+        """CuikSuite's two ranges of a universal joint as limits on our J_1, J_2 (joint.c:
+        NewUniversalJoint centres each range, turning the first reference about the first
+        axis by the centre and the second about the second axis by minus it;
+        GenerateJointRangeEquations bounds the cosines of the angles between the second
+        axis and the first reference, and between the first axis and the second reference).
+        So θ1, the angle from R_A·r0 to R_B·n1 about R_A·n0, lies in the first range, and
+        θ2, the angle from R_A·n0 to R_B·r1 about R_B·n1, in the second. With our
+        R_Aᵀ·R_B = Rot(A1, J_1)·Rot(A2, J_2) (the frames coinciding at zero), θ1 = J_1 + φ1
+        with φ1 the angle from r0 to A2 about A1, and θ2 = J_2 + φ2 with φ2 the angle from
+        A1 to r1 about A2."""
+        r0 = _apply(self.m_of(a), _unit(j.refs[0]))
+        r1 = _apply(self.m_of(b), _unit(j.refs[1]))
+        for r, axis, t in ((r0, a0, a), (r1, a1, b)):
+            if abs(_dot(r, axis)) > 1e-6:
+                raise self.error(f"the reference vector on '{t}' is not perpendicular to its "
+                                 "axis of the universal joint (CuikSuite refuses it too)",
+                                 j.range_token)
+        out = []
+        for k, (rng, phi) in enumerate(((j.range, _angle(a0, r0, a1)),
+                                        (j.ranges2, _angle(a1, a0, r1))), 1):
+            text = self.angle_limit(f"{name}_{k}", rng, phi, 1, j.range_token)
+            if text:
+                out.append((j, f"{name}_{k}", text))
+        return out
+
+    def angle_limit(self, name: str, rng, phi: float, sign: int, token: Token) -> str:
+        """limit NAME for CuikSuite's angle θ = sign·J + φ in rng (empty: a full turn)."""
+        lo, hi = rng
         if hi - lo >= 2 * math.pi - 1e-12:
             self.notes.append(_note(f"no limit for '{name}': its range [{num(lo)}, {num(hi)}] "
-                                    "spans a full turn", self.span(j.range_token)))
+                                    "spans a full turn", self.span(token)))
             return ""
+        lo2, hi2 = lo - phi, hi - phi
+        if sign < 0:
+            lo2, hi2 = -hi2, -lo2
+        centre = (lo2 + hi2) / 2
+        shift = 2 * math.pi * round(centre / (2 * math.pi))
+        lo2, hi2 = lo2 - shift, hi2 - shift
+        return f"limit {name} in [{num(lo2)}, {num(hi2)}]"
+
+    def revolute_limit(self, j: Joint, name: str, axis, a: str, b: str, sign: int = 1) -> str:
+        """The limit of CuikSuite's range on our joint angle; sign -1 where our angle turns
+        about minus the joint's axis (a planar import)."""
+        lo, hi = j.range
+        if hi - lo >= 2 * math.pi - 1e-12:
+            return self.angle_limit(name, j.range, 0.0, sign, j.range_token)
         r0 = _apply(self.m_of(a), _unit(j.refs[0]))
         r1 = _apply(self.m_of(b), _unit(j.refs[1]))
         for r, t in ((r0, a), (r1, b)):
@@ -1199,14 +1615,13 @@ class _Writer:
                 raise self.error(f"the reference vector on '{t}' is not perpendicular to the "
                                  "joint's axis (CuikSuite refuses it too)", j.range_token)
         # θ (CuikSuite's) = J + φ, φ the angle from r0 to r1 about the axis at J = 0
-        phi = math.atan2(_dot(axis, _cross(r0, r1)), _dot(r0, r1))
-        if abs(phi) < 1e-15:
-            phi = 0.0
-        lo2, hi2 = lo - phi, hi - phi
-        centre = (lo2 + hi2) / 2
-        shift = 2 * math.pi * round(centre / (2 * math.pi))
-        lo2, hi2 = lo2 - shift, hi2 - shift
-        return f"limit {name} in [{num(lo2)}, {num(hi2)}]"
+        return self.angle_limit(name, j.range, _angle(axis, r0, r1), sign, j.range_token)
+
+
+def _angle(axis, x, y) -> float:
+    """The angle from x to y about axis (both perpendicular to it); round-off 0 is 0."""
+    phi = math.atan2(_dot(axis, _cross(x, y)), _dot(x, y))
+    return 0.0 if abs(phi) < 1e-15 else phi
 
 
 def _vsub(p, q):
