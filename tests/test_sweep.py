@@ -338,7 +338,7 @@ def test_a_cuik_system_and_a_urdf_robot_sweep_alike(mbslc, cluster, tmp_path):
 
 def test_a_cuiksuite_world_file_sweeps_alike(mbslc, cluster, tmp_path):
     world = cuiksuite("cuik-world/WSSingularities__3R.world", "WSSingularities/3R.world")
-    code, out, err = mbslc("sweep", str(world), "--wrt", "end_effector.x,end_effector.z",
+    code, out, err = mbslc("sweep", str(world), "--wrt", "end_effector.x,end_effector.y",
                            "--section", "end_effector.x = 2, 4", "--points", "40", "--no-cache",
                            "-q", "--csv", str(tmp_path / "w.csv"), "-o", str(tmp_path / "w.png"),
                            "--scheduler", cluster.scheduler_address)
