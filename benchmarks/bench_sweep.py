@@ -61,7 +61,8 @@ def timed(workers: int, todo, keys, repeat: int) -> tuple[list[float], float]:
             walls.append(time.perf_counter() - start)
             bad = [i for i, r in results.items() if "error" in r]
             if bad or len(results) != len(todo):
-                sys.exit(f"sections failed: {bad}")
+                first = results[bad[0]]["error"] if bad else "missing results"
+                sys.exit(f"sections failed: {[i + 1 for i in bad]}; the first:\n{first}")
             traced = sum(r["seconds"] for r in results.values())
     finally:
         client.close()

@@ -32,6 +32,7 @@ import itertools
 import json
 import os
 import tempfile
+import uuid
 from dataclasses import asdict, dataclass
 from typing import Callable, Optional, Sequence
 
@@ -473,8 +474,10 @@ def run_jobs(client, jobs: Sequence[Job], keys: Sequence[str], cache: Cache,
             for i in where:
                 done(i, result, True)
             continue
-        future = client.submit(run_job, jobs[where[0]], key=f"mbslc-section-{key}",
-                               retries=2, pure=False)
+        # a key of its own per submission: a key shared with an earlier sweep's task
+        # (released or cancelled a moment ago) would be cancelled with it
+        future = client.submit(run_job, jobs[where[0]], retries=2, pure=False,
+                               key=f"mbslc-section-{key[:16]}-{uuid.uuid4().hex[:12]}")
         futures[future] = key
     if not futures:
         return
@@ -489,9 +492,10 @@ def run_jobs(client, jobs: Sequence[Job], keys: Sequence[str], cache: Cache,
             cache.store(key, result)
             for i in same[key]:
                 done(i, result, False)
-    finally:
-        for future in futures:
-            future.cancel()
+    finally:  # an interrupted sweep: what has not run yet is not run
+        pending = [f for f in futures if not f.done()]
+        if pending:
+            client.cancel(pending)
 
 
 # ----------------------------------------------------------------- output

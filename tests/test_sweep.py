@@ -277,6 +277,26 @@ def test_a_failing_section_is_reported_and_the_others_computed(mbslc, cluster, t
     assert rows[0][:2] == ["section", "j1"]
 
 
+def test_the_same_sections_twice_on_one_cluster(cluster):
+    """Sweeps run one after another on one cluster (a benchmark's repeats, two users of one
+    scheduler) each get their results: the second once found its tasks cancelled with the
+    first's, which had the same keys."""
+    from distributed import Client
+    path = EXAMPLES / "three_r_joints.mbs"
+    system = compile_file(str(path), Options())
+    axis = sweep.parse_axis("P.x = 2, 3, 4", 1, system, "--section 1")
+    jobs = [sweep.Job(path.read_text(), str(path), None, None, None, None, False, (), (),
+                      (s,), points=20) for s in axis.sections]
+    keys = [sweep.job_key(sweep.system_digest(system), j) for j in jobs]
+    with Client(cluster.scheduler_address) as client:
+        for _ in range(3):
+            results = {}
+            sweep.run_jobs(client, jobs, keys, sweep.Cache(None),
+                           lambda i, r, cached: results.__setitem__(i, r))
+            assert sorted(results) == [0, 1, 2]
+            assert not [r["error"] for r in results.values() if "error" in r]
+
+
 def test_the_cache_key_follows_the_system_and_the_options(tmp_path):
     system = compile_file(GS, Options())
     text = Path(GS).read_text()
