@@ -262,7 +262,10 @@ def run_job(job: Job) -> dict:
         result["warnings"] = warnings
         return result
     except MbslError as err:
-        reporter.show(err.diagnostic)
+        diag = err.diagnostic
+        if diag.span is None and diag.file is None:  # as the command line says it
+            return {"error": f"mbslc: error: {diag.message}\n"}
+        reporter.show(diag)
         return {"error": stream.getvalue()}
 
 

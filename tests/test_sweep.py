@@ -369,13 +369,15 @@ def test_a_cuiksuite_world_file_sweeps_alike(mbslc, cluster, tmp_path):
     assert all(abs(float(r[x]) - float(r[1])) < 1e-9 for r in rows[1:])
 
 
-def test_solve_runs_the_solver_on_each_section(mbslc, cluster, tmp_path, monkeypatch):
+def test_solve_runs_the_solver_on_each_section(mbslc, cluster, tmp_path):
     """--solve: tests/fake_cuik.py stands in for cuik, replaying the real five_bar.sol for
     each section; the points are the boxes' centres, under the system's own names."""
     exe = tmp_path / "cuik-stand-in"
-    exe.write_text(f"#!/bin/sh\nexec '{sys.executable}' '{FAKE}' \"$@\"\n")
+    # the replayed file is named in the script: the workers were started before this test
+    # and do not see an environment variable set here
+    exe.write_text(f"#!/bin/sh\nFAKE_CUIK_REPLAY='{SOLUTIONS / 'five_bar.sol'}' "
+                   f"exec '{sys.executable}' '{FAKE}' \"$@\"\n")
     exe.chmod(0o755)
-    monkeypatch.setenv("FAKE_CUIK_REPLAY", str(SOLUTIONS / "five_bar.sol"))
     code, out, err = mbslc("sweep", str(EXAMPLES / "five_bar.mbs"), "--solve", "--cuik",
                            str(exe), "--section", "y = 1, 2", "--no-cache", "-q", "--csv",
                            str(tmp_path / "s.csv"), "-o", str(tmp_path / "s.png"),
