@@ -455,12 +455,8 @@ class _Lowerer:
         subject = self._section_subject(st)
         earlier = self.section_subjects.get(subject) if subject is not None else None
         if earlier is not None and st.span.on_command_line and not earlier.on_command_line:
-            self._drop_section(earlier)
             what = self.program.source_of(st.lhs.span)
-            self.warnings.append(Diagnostic(
-                "note", f"this replaces the file's section on '{what}' "
-                f"('section {self.program.source_of(earlier)}')", st.span,
-                (Note("the file's section is here", earlier),)))
+            self._replace_section(earlier, st, f"section on '{what}'")
             earlier = None
         equations = self.section(st)
         for e in equations:
@@ -480,23 +476,39 @@ class _Lowerer:
             self.section_subjects[subject] = st.span
         self.sections.extend(equations)
 
+    def _section_angle(self, st: S.SectionItem) -> Optional[tuple[str, str]]:
+        """The cosine and sine variables of the angle a section's left side names (a body's
+        angle, a revolute joint, a declared angle), or None for any other left side."""
+        if not isinstance(st.lhs, S.Name):
+            return None
+        name = st.lhs.name
+        if self.mechanism is not None and ("." in name or self.mnames.is_element(name)):
+            q = self.mechanism.quantities.get(self.mnames.key(name, st.lhs.span, self.file))
+            return tuple(q.variables) if q is not None and q.kind == "angle" else None
+        if name in self.angles and self.decls.get(name, _Decl("", st.span)).kind == "angle":
+            return self.angles[name].cos, self.angles[name].sin
+        return None
+
     def _section_subject(self, st: S.SectionItem):
         """What a section holds, comparable between sections: a body's orientation (its
         class), an angle (its cosine and sine), else the left side as an expression."""
         if isinstance(st.rhs, S.Rotation):
             return None  # held_orientations compares orientations (_orientation_section)
-        if isinstance(st.lhs, S.Name):
-            name = st.lhs.name
-            if self.mechanism is not None and ("." in name or self.mnames.is_element(name)):
-                key = self.mnames.key(name, st.lhs.span, self.file)
-                q = self.mechanism.quantities.get(key)
-                if q is not None and q.kind == "angle":
-                    return ("angle",) + tuple(q.variables)
-            elif name in self.angles and self.decls.get(name, _Decl("", st.span)).kind == "angle":
-                return ("angle", self.angles[name].cos, self.angles[name].sin)
+        pair = self._section_angle(st)
+        if pair is not None:
+            return ("angle",) + pair
         lhs = sympy.expand(self.lower(st.lhs, "eq").xreplace(self.const_values))
         _, monic = sympy.factor_terms(lhs).as_coeff_Mul()  # 2*P.z holds what P.z holds
         return ("expr", sympy.srepr(monic))
+
+    def _replace_section(self, span: Span, st: S.SectionItem, what: str) -> None:
+        """The file's section at span gives way to the --section st, with a note naming
+        both."""
+        self._drop_section(span)
+        self.warnings.append(Diagnostic(
+            "note", f"this replaces the file's {what} "
+            f"('section {self.program.source_of(span)}')", st.span,
+            (Note("the file's section is here", span),)))
 
     def _drop_section(self, span: Span) -> None:
         """Forget the section statement at span: its equations, halved ranges and held
@@ -564,11 +576,8 @@ class _Lowerer:
         cls = self.lowering.class_of[base]
         held = self.held_orientations.get(cls)
         if held is not None and st.span.on_command_line and not held[1].on_command_line:
-            self._drop_section(held[1])  # a --section replaces the file's, as in add_section
-            self.warnings.append(Diagnostic(
-                "note", f"this replaces the file's orientation section on '{held[0]}' "
-                f"('section {self.program.source_of(held[1])}')", st.span,
-                (Note("the file's section is here", held[1]),)))
+            # a --section replaces the file's, as in add_section
+            self._replace_section(held[1], st, f"orientation section on '{held[0]}'")
         if cls in self.held_orientations:
             # a second hold is 3 more equations on 3 freedoms already used: a contradiction
             # or a dependent cut, and the expected dimension 3 too low either way
@@ -589,21 +598,11 @@ class _Lowerer:
         """``section A = v`` for an angle A (a body's angle, a revolute joint, a declared
         angle): one equation, sin(A - v) = 0, and the range of the cosine or the sine
         halved so that the opposite angle v + pi, its other root, is excluded."""
-        if not isinstance(st.lhs, S.Name):
+        pair = self._section_angle(st)
+        if pair is None:
             return None
         name = st.lhs.name
-        a = None
-        if self.mechanism is not None and ("." in name or self.mnames.is_element(name)):
-            key = self.mnames.key(name, st.lhs.span, self.file)
-            q = self.mechanism.quantities.get(key)
-            if q is None or q.kind != "angle":
-                return None
-            cos, sin = q.variables
-        elif name in self.angles and self.decls.get(name, _Decl("", st.span)).kind == "angle":
-            a = self.angles[name]
-            cos, sin = a.cos, a.sin
-        else:
-            return None
+        cos, sin = pair
         value = self.constant(st.rhs, "the angle of a section")
         v = float(value)
         self._section_within_limit(name, v, st)
