@@ -38,10 +38,10 @@ def jobs(heights: int, tilts: int, points: int):
     system = compile_file(str(GS), Options())
     flags = [f"platform.z = 0.8:1.6:{heights}",
              f"platform.orientation = rot(x, 10*deg:40*deg:{tilts})"]
-    axes = [sweep.parse_axis(t, k, system, f"--section {k}") for k, t in enumerate(flags, 1)]
+    axes = [sweep.parse_axis(t, system, f"--section {k}") for k, t in enumerate(flags, 1)]
     text = GS.read_text(encoding="utf-8")
-    out = [sweep.Job(text, str(GS), None, None, None, None, False, (), (),
-                     tuple(a.sections[k] for a, k in zip(axes, cell)), points=points)
+    out = [sweep.Job(text, str(GS), tuple(a.sections[k] for a, k in zip(axes, cell)),
+                     points=points)
            for cell in sweep.grid(axes)]
     digest = sweep.system_digest(system)
     return flags, out, [sweep.job_key(digest, j) for j in out]

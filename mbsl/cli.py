@@ -503,12 +503,8 @@ def _run_sweep(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
     if not args.section:
         parser.error("give at least one --section 'QUANTITY = VALUES' to sweep, as "
                      "--section 'platform.z = 0.8:1.6:9'")
-    if args.points < 1:
-        raise MbslError(f"--points must be at least 1, got {args.points}")
-    if not args.step > 0:
-        raise MbslError(f"--step must be positive, got {args.step}")
-    if not (args.sigma > 0 and math.isfinite(args.sigma)):
-        raise MbslError(f"--sigma must be a positive finite number, got {args.sigma}")
+    _check_trace_options(args)
+    _check_sigma(args.sigma)
     if args.workers is not None and args.workers < 1:
         raise MbslError(f"--workers must be at least 1, got {args.workers}")
     if args.workers is not None and args.scheduler is not None:
@@ -536,17 +532,16 @@ def _run_sweep(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
     axes = []
     for index, text in enumerate(args.section, 1):
         reporter.sources[section_file(index)] = text
-        axes.append(sweep.parse_axis(text, index, base, section_file(index)))
+        axes.append(sweep.parse_axis(text, base, section_file(index)))
     xy, angles = _plot_pair(base, args.plot)
-    from .driver import read_source
-    text = read_source(args.file, args.frontend)
+    text = reporter.sources[args.file]  # the file as the compile read it
     cells = sweep.grid(axes)
     if len(cells) > sweep.MAX_SECTIONS:
         raise MbslError(f"the grid has {len(cells)} sections: at most {sweep.MAX_SECTIONS} in "
                         "one sweep (split it into several)")
-    jobs = [sweep.Job(text, args.file, args.frontend, args.base, args.tip, args.wrt,
-                      args.simplify, tuple(args.outputs), tuple(args.inputs),
-                      tuple(a.sections[k] for a, k in zip(axes, cell)),
+    jobs = [sweep.Job(text, args.file, tuple(a.sections[k] for a, k in zip(axes, cell)),
+                      args.frontend, args.base, args.tip, args.wrt, args.simplify,
+                      tuple(args.outputs), tuple(args.inputs),
                       "solve" if args.solve else "trace", args.points, args.step, args.seed,
                       args.sigma, cuik) for cell in cells]
     digest = sweep.system_digest(base)
@@ -556,7 +551,8 @@ def _run_sweep(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
     results: list = [None] * len(jobs)
     cached = [False] * len(jobs)
     shape = " x ".join(str(len(a.sections)) for a in axes if len(a.sections) > 1) or "1"
-    todo = sum(1 for k in dict.fromkeys(keys) if cache.load(k) is None)
+    known = sweep.cached_results(keys, cache)
+    todo = len(set(keys) - set(known))
     client = cluster = None
     bar = None
     try:
@@ -580,7 +576,7 @@ def _run_sweep(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
             if bar is not None:
                 bar.update(1)
 
-        sweep.run_jobs(client, jobs, keys, cache, done)
+        sweep.run_jobs(client, jobs, keys, cache, done, known)
     except KeyboardInterrupt:
         if bar is not None:
             bar.close()
@@ -599,22 +595,20 @@ def _run_sweep(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
         if cluster is not None:
             cluster.close()
     failed = [i for i, r in enumerate(results) if r is None or "error" in r]
-    shown = next((r.get("warnings", "") for r in results if r is not None and "error" not in r),
-                 "")
+    good = [r for i, r in enumerate(results) if i not in failed]
+    shown = good[0].get("warnings", "") if good else ""
     if shown:  # the first section's (the others' say the same of their own values)
         sys.stderr.write(shown)
     for i in failed:
         values = ", ".join(jobs[i].sections)
         sys.stderr.write(f"mbslc sweep: section {i + 1} ({values}) failed:\n"
                          + (results[i] or {}).get("error", "no result\n"))
-    names = [n for n in (results[next((i for i in range(len(results)) if i not in failed),
-                                      0)] or {}).get("names", base.variable_names())]
+    names = good[0]["names"] if good else base.variable_names()
     title = base.name + (" (CUIK)" if args.solve else "")
     data, layout = sweep.picture(axes, cells, results, xy, angles, title, fmt, args.layout)
     csv = sweep.csv_text(axes, cells, results, names)
     _write_outputs([(args.csv, csv.encode("utf-8")), (args.output, data)])
-    n_points = sum(sum(len(p) for p in r["pieces"]) for r in results
-                   if r is not None and "error" not in r)
+    n_points = sum(len(p) for r in good for p in r["pieces"])
     from_cache = sum(cached)
     sys.stdout.write(
         f"{base.name}: {len(jobs)} sections ({shape}), {n_points} points; "
@@ -628,6 +622,19 @@ def _run_sweep(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
 def _solve():
     from . import solve
     return solve
+
+
+def _check_sigma(sigma: float) -> None:
+    if not (sigma > 0 and math.isfinite(sigma)):
+        raise MbslError(f"--sigma must be a positive finite number, got {sigma}")
+
+
+def _check_trace_options(args) -> None:
+    """--points and --step of trace and sweep."""
+    if args.points < 1:
+        raise MbslError(f"--points must be at least 1, got {args.points}")
+    if not args.step > 0:
+        raise MbslError(f"--step must be positive, got {args.step}")
 
 
 def _new_file_mode(path: str) -> int:
@@ -755,10 +762,7 @@ def _run_trace(args, reporter: "_Reporter") -> int:
     if args.compare is not None and not os.path.isfile(args.compare):
         raise MbslError("no such file" if not os.path.exists(args.compare) else "not a file",
                         file=args.compare)
-    if args.points < 1:
-        raise MbslError(f"--points must be at least 1, got {args.points}")
-    if not args.step > 0:
-        raise MbslError(f"--step must be positive, got {args.step}")
+    _check_trace_options(args)
     system = _compile(args, reporter)
     for w in system.warnings:
         reporter.show(w)
@@ -943,8 +947,7 @@ def _run_solve(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
     except solve.CuikNotFound as exc:
         parser.error(str(exc))
     fmt = _check_outputs(args)
-    if not (args.sigma > 0 and math.isfinite(args.sigma)):
-        raise MbslError(f"--sigma must be a positive finite number, got {args.sigma}")
+    _check_sigma(args.sigma)
     if args.keep is not None:
         if os.path.exists(args.keep) and not os.path.isdir(args.keep):
             raise MbslError(f"--keep {args.keep}: not a folder")
@@ -954,13 +957,9 @@ def _run_solve(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
     system = _compile(args, reporter)
     for w in system.warnings:
         reporter.show(w)
-    from .targets import TARGETS, TargetOptions, prepare
-    from .targets.cuik import render_param, safe_names
-    target = TARGETS["cuik"]
-    opts = TargetOptions(sigma=args.sigma, source_name=os.path.basename(args.file))
+    from .targets.cuik import safe_names, solver_inputs
     name = _safe_stem(args.file)
-    inputs = {name + ".cuik": target.render(prepare(system, target), opts),
-              name + ".param": render_param(system, opts)}
+    inputs = solver_inputs(system, name, args.sigma, os.path.basename(args.file))
     folder = tempfile.mkdtemp(prefix="mbslc-solve-")
     keep_folder = False
     try:
@@ -1055,7 +1054,7 @@ class _Reporter:
 
 
 def _compile(args, reporter: _Reporter):
-    from .driver import compile_text, read_source
+    from .driver import read_source
     from .passes import Options
     try:
         text = read_source(args.file, args.frontend)
@@ -1067,15 +1066,24 @@ def _compile(args, reporter: _Reporter):
         except OSError:
             pass
         raise
-    reporter.sources[args.file] = text
-    from .frontend.mbs import section_file
-    for index, section in enumerate(args.section, 1):  # errors point into the flag's text
-        reporter.sources[section_file(index)] = section
     options = Options(wrt=args.wrt, simplify=args.simplify, sections=tuple(args.section),
                       outputs=tuple(getattr(args, "outputs", ())),
                       inputs=tuple(getattr(args, "inputs", ())))
-    return compile_text(text, args.file, options, args.frontend, args.base, args.tip,
-                        on_import=reporter.imported)
+    return compile_source(reporter, text, args.file, options, args.frontend, args.base,
+                          args.tip)
+
+
+def compile_source(reporter: _Reporter, text: str, file: str, options, frontend=None,
+                   base=None, tip=None):
+    """Compile a file's text, its sources known to the reporter first (the file, and each
+    --section flag's text, where its errors point); a worker of mbslc sweep compiles its
+    section here too."""
+    from .driver import compile_text
+    from .frontend.mbs import section_file
+    reporter.sources[file] = text
+    for index, section in enumerate(options.sections, 1):
+        reporter.sources[section_file(index)] = section
+    return compile_text(text, file, options, frontend, base, tip, on_import=reporter.imported)
 
 
 def write_atomic(path: str, text: str) -> None:
@@ -1088,8 +1096,7 @@ def _run_compile(args, reporter: _Reporter) -> int:
     if args.param and (args.target != "cuik" or not args.output.endswith(".cuik")):
         raise MbslError("--param needs --target cuik and -o NAME.cuik: CUIK reads NAME.param "
                         "beside NAME.cuik")
-    if not (args.sigma > 0 and math.isfinite(args.sigma)):
-        raise MbslError(f"--sigma must be a positive finite number, got {args.sigma}")
+    _check_sigma(args.sigma)
     system = _compile(args, reporter)
     for w in system.warnings:
         reporter.show(w)

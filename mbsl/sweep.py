@@ -27,6 +27,7 @@ picture.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -38,8 +39,6 @@ from typing import Callable, Optional, Sequence
 
 from .errors import MbslError, Span
 
-#: what a job runs: mbslc trace on the section, or the real CUIK solver
-MODES = ("trace", "solve")
 #: the most sections one sweep runs (a grid is a product: two flags of 1000 values each
 #: are a million sections, days of work, refused before anything starts)
 MAX_SECTIONS = 100_000
@@ -50,7 +49,6 @@ MAX_SECTIONS = 100_000
 class Axis:
     """One sweep flag: the section text of each of its values, and each value's number."""
 
-    index: int  # the flag's position among the --section flags, from 1
     column: str  # the CSV column of its values
     sections: tuple[str, ...]  # the section text for each value
     values: tuple[float, ...]  # each value's number (a constant's, radians for angles)
@@ -71,19 +69,22 @@ def _scan(text: str):
 
 
 def _span(file: str, text: str, start: int, end: int) -> Span:
-    """The span of text[start:end] (lines and columns 1-based)."""
+    """The span of text[start:end] (lines and columns 1-based), at least one column."""
     line = text.count("\n", 0, start) + 1
-    col = start - (text.rfind("\n", 0, start) + 1) + 1
+    col = start - text.rfind("\n", 0, start)
     end_line = text.count("\n", 0, end) + 1
-    end_col = end - (text.rfind("\n", 0, end) + 1) + 1
-    return Span(file, line, col, end_line, max(end_col, col + 1 if end_line == line else end_col))
+    end_col = end - text.rfind("\n", 0, end)
+    if end_line == line:
+        end_col = max(end_col, col + 1)
+    return Span(file, line, col, end_line, end_col)
 
 
 def split_axis(text: str, file: str) -> tuple[int, list[tuple[int, int]], str]:
     """Where a flag's values are: (start of the right side, the value pieces as (start,
     end) positions, the kind: 'one', 'list' or 'range'). A range start:stop:count may stand
     anywhere in the right side (rot(x, 0:20*deg:3)); a list is the whole right side."""
-    eqs = [i for i, ch, d in _scan(text) if ch == "=" and d == 0]
+    marks = list(_scan(text))
+    eqs = [i for i, ch, d in marks if ch == "=" and d == 0]
     if not eqs:
         raise MbslError("'=' is missing: a sweep section is QUANTITY = VALUES, as "
                         "'platform.z = 0.8:1.6:9'", _span(file, text, 0, max(len(text), 1)))
@@ -91,7 +92,8 @@ def split_axis(text: str, file: str) -> tuple[int, list[tuple[int, int]], str]:
         raise MbslError("one equation per sweep flag: give each swept quantity its own "
                         "--section", _span(file, text, eqs[1], eqs[1] + 1))
     rhs = eqs[0] + 1
-    colons = [(i, d) for i, ch, d in _scan(text) if ch == ":" and i > rhs]
+    marks = [m for m in marks if m[0] > rhs]  # the right side's
+    colons = [(i, d) for i, ch, d in marks if ch == ":"]
     if colons:
         depth = colons[0][1]
         if len(colons) != 2 or colons[1][1] != depth:
@@ -99,19 +101,13 @@ def split_axis(text: str, file: str) -> tuple[int, list[tuple[int, int]], str]:
             raise MbslError("a range is start:stop:count, one per flag", _span(
                 file, text, where, where + 1))
         # the piece of the right side holding the colons: between the separators around it
-        seps = [(i, ch, d) for i, ch, d in _scan(text) if i > rhs]
         first, last = colons[0][0], colons[1][0]
-        start = rhs
-        for i, ch, d in seps:
-            if i < first and ((ch == "," and d == depth) or (ch in "([" and d == depth)):
-                start = i + 1
-        end = len(text)
-        for i, ch, d in seps:
-            if i > last and ((ch == "," and d == depth) or (ch in ")]" and d == depth - 1)):
-                end = i
-                break
+        start = max([i + 1 for i, ch, d in marks if i < first and ch in ",([" and d == depth],
+                    default=rhs)
+        end = next((i for i, ch, d in marks if i > last and (
+            (ch == "," and d == depth) or (ch in ")]" and d == depth - 1))), len(text))
         return rhs, [(start, first), (first + 1, last), (last + 1, end)], "range"
-    commas = [i for i, ch, d in _scan(text) if ch == "," and d == 0 and i > rhs]
+    commas = [i for i, ch, d in marks if ch == "," and d == 0]
     bounds = [rhs] + [c + 1 for c in commas]
     ends = commas + [len(text)]
     return rhs, list(zip(bounds, ends)), "list" if commas else "one"
@@ -137,7 +133,7 @@ def _value_expr(text: str, start: int, end: int, file: str):
     return items[0].rhs
 
 
-def parse_axis(text: str, index: int, system, file: str) -> Axis:
+def parse_axis(text: str, system, file: str) -> Axis:
     """A sweep flag's values over the compiled system's constants (exact: a range's k-th
     value is start + k (stop - start) / (count - 1)); errors located in the flag's text."""
     import sympy
@@ -182,7 +178,7 @@ def parse_axis(text: str, index: int, system, file: str) -> Axis:
         labels = sections
         column = lhs
     values = tuple(float(sympy.N(e.xreplace(consts), 17)) for e in exprs)
-    return Axis(index, column, sections, values, labels)
+    return Axis(column, sections, values, labels)
 
 
 def _value_text(e, printer, degrees: bool) -> str:
@@ -210,35 +206,20 @@ class Job:
 
     text: str
     file: str
-    frontend: Optional[str]
-    base: Optional[str]
-    tip: Optional[str]
-    wrt: Optional[tuple]
-    simplify: bool
-    outputs: tuple
-    inputs: tuple
     sections: tuple[str, ...]
-    mode: str = "trace"
+    frontend: Optional[str] = None
+    base: Optional[str] = None
+    tip: Optional[str] = None
+    wrt: Optional[tuple] = None
+    simplify: bool = False
+    outputs: tuple = ()
+    inputs: tuple = ()
+    mode: str = "trace"  # mbslc trace on the section, or "solve": the real CUIK
     points: int = 200
     step: float = 0.05
     seed: int = 0
     sigma: float = 0.05
     cuik: Optional[str] = None  # the solver, a path valid on the workers
-
-
-def compile_job(job: Job, reporter=None):
-    """The system of a job, as mbslc FILE --section ... would compile it."""
-    from .driver import compile_text
-    from .frontend.mbs import section_file
-    from .passes import Options
-    if reporter is not None:
-        reporter.sources[job.file] = job.text
-        for k, s in enumerate(job.sections, 1):
-            reporter.sources[section_file(k)] = s
-    options = Options(wrt=job.wrt, simplify=job.simplify, sections=job.sections,
-                      outputs=job.outputs, inputs=job.inputs)
-    return compile_text(job.text, job.file, options, job.frontend, job.base, job.tip,
-                        on_import=None if reporter is None else reporter.imported)
 
 
 def run_job(job: Job) -> dict:
@@ -247,12 +228,16 @@ def run_job(job: Job) -> dict:
     (a section outside a limit, ...), {"error": the diagnostic as mbslc prints it}; with
     "warnings", the compiler's warnings and notes as mbslc prints them."""
     import io
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from .cli import _Reporter
+
+    from .cli import _Reporter, compile_source
+    from .passes import Options
     stream = io.StringIO()
     reporter = _Reporter(stream)
-    try:
-        system = compile_job(job, reporter)
+    options = Options(wrt=job.wrt, simplify=job.simplify, sections=job.sections,
+                      outputs=job.outputs, inputs=job.inputs)
+    try:  # as mbslc FILE --section ... compiles it
+        system = compile_source(reporter, job.text, job.file, options, job.frontend,
+                                job.base, job.tip)
         for w in system.warnings:
             reporter.show(w)
         warnings = stream.getvalue()
@@ -292,14 +277,11 @@ def _solve_job(job: Job, system) -> dict:
 
     from . import solve
     from .frontend import sol as sol_frontend
-    from .targets import TARGETS, TargetOptions, prepare
-    from .targets.cuik import render_param, safe_names
-    target = TARGETS["cuik"]
-    opts = TargetOptions(sigma=job.sigma, source_name=os.path.basename(job.file))
+    from .targets.cuik import safe_names, solver_inputs
     folder = tempfile.mkdtemp(prefix="mbslc-sweep-")
     try:
-        for name, text in (("section.cuik", target.render(prepare(system, target), opts)),
-                           ("section.param", render_param(system, opts))):
+        for name, text in solver_inputs(system, "section", job.sigma,
+                                        os.path.basename(job.file)).items():
             with open(os.path.join(folder, name), "w", encoding="utf-8") as f:
                 f.write(text)
         outcome = solve.run(job.cuik, folder, "section")
@@ -328,27 +310,22 @@ def system_digest(system) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+@functools.lru_cache(maxsize=None)
 def code_digest() -> str:
     """A digest of mbsl's own code (every module, the grammar, the templates): a result
     computed by another version of trace is not this one's, whatever the version number
     says (the cache would serve a development checkout stale results)."""
-    global _CODE
-    if _CODE is None:
-        from pathlib import Path
+    from pathlib import Path
 
-        from .resources import grammar_path, templates_dir
-        package = Path(__file__).resolve().parent
-        files = sorted(package.rglob("*.py")) + sorted(grammar_path().parent.glob("*.lark")) \
-            + sorted(templates_dir().glob("*.j2"))
-        h = hashlib.sha256()
-        for path in files:
-            h.update(path.name.encode("utf-8"))
-            h.update(path.read_bytes())
-        _CODE = h.hexdigest()
-    return _CODE
-
-
-_CODE: Optional[str] = None
+    from .resources import grammar_path, templates_dir
+    package = Path(__file__).resolve().parent
+    files = sorted(package.rglob("*.py")) + sorted(grammar_path().parent.glob("*.lark")) \
+        + sorted(templates_dir().glob("*.j2"))
+    h = hashlib.sha256()
+    for path in files:
+        h.update(path.name.encode("utf-8"))
+        h.update(path.read_bytes())
+    return h.hexdigest()
 
 
 def job_key(digest: str, job: Job) -> str:
@@ -414,7 +391,6 @@ class Cache:
 def _warm() -> None:
     """Import what a job needs, once per worker, before the first job (start-up, not
     sweep time)."""
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from . import driver, numeric, trace  # noqa: F401
 
 
@@ -461,18 +437,27 @@ def connect(workers: Optional[int], scheduler: Optional[str]):
     return client, cluster, link
 
 
+def cached_results(keys: Sequence[str], cache: Cache) -> dict:
+    """The results the cache has, by key (each key once)."""
+    found = {key: cache.load(key) for key in dict.fromkeys(keys)}
+    return {key: r for key, r in found.items() if r is not None}
+
+
 def run_jobs(client, jobs: Sequence[Job], keys: Sequence[str], cache: Cache,
-             done: Callable[[int, dict, bool], None]) -> None:
-    """Every job's result, from the cache or the cluster: done(index, result, cached) as
-    each arrives (a computed result is cached first). A job whose task fails on the
-    cluster (not a mistake in the input: those are results) gives {"error": ...}."""
+             done: Callable[[int, dict, bool], None], known: Optional[dict] = None) -> None:
+    """Every job's result, from the cache (known: cached_results, if read already) or the
+    cluster: done(index, result, cached) as each arrives (a computed result is cached
+    first). A job whose task fails on the cluster (not a mistake in the input: those are
+    results) gives {"error": ...}."""
     from distributed import as_completed
+    if known is None:
+        known = cached_results(keys, cache)
     same: dict[str, list[int]] = {}  # the same job twice in the grid is computed once
     for i, key in enumerate(keys):
         same.setdefault(key, []).append(i)
     futures = {}
     for key, where in same.items():
-        result = cache.load(key)
+        result = known.get(key)
         if result is not None:
             for i in where:
                 done(i, result, True)
@@ -524,10 +509,10 @@ def csv_text(axes: Sequence[Axis], points: Sequence[tuple], results: Sequence[Op
 
 def picture(axes: Sequence[Axis], points, results, xy, angles: dict, title: str, fmt: str,
             layout: str = "auto") -> tuple[bytes, str]:
-    """Small multiples of the sections (a grid: rows the first swept axis, columns the
-    second; one axis: rows of up to 4), the same limits in each; or, where one quantity is
-    swept and it is a coordinate, the sections overlaid in 3-D at their values. Returns the
-    picture and the layout used."""
+    """Small multiples of the sections (two swept quantities: rows the first, columns the
+    second; otherwise one panel per section, in rows of up to 4), the same limits in each;
+    or, where one quantity is swept and it is a coordinate, the sections overlaid in 3-D
+    at their values. Returns the picture and the layout used."""
     import matplotlib
     import numpy as np
     from matplotlib.figure import Figure
@@ -536,20 +521,19 @@ def picture(axes: Sequence[Axis], points, results, xy, angles: dict, title: str,
     matplotlib.rcParams["svg.hashsalt"] = "mbsl"
     swept = [k for k, a in enumerate(axes) if len(a.sections) > 1]
 
-    def column(result, name):
-        pts = np.vstack(result["pieces"])
-        if name in result["names"]:
-            return pts[:, result["names"].index(name)]
+    def column(names, pts, name):
+        """A variable's values, or an angle's (radians, from its cosine and sine)."""
+        if name in names:
+            return pts[:, names.index(name)]
         c, s = angles[name]
-        return np.arctan2(pts[:, result["names"].index(s)], pts[:, result["names"].index(c)])
+        return np.arctan2(pts[:, names.index(s)], pts[:, names.index(c)])
 
     def pieces(result):
         """(u, v, component, drawn as a line?) of each piece: curves as lines; points,
         surfaces' samples and a curve seen end-on as dots."""
         dims = result.get("piece_dimensions") or [result["dimension"]] * len(result["pieces"])
         for piece, label, d in zip(result["pieces"], result["labels"], dims):
-            one = {"pieces": [piece], "labels": [label], "names": result["names"]}
-            u, v = column(one, xy[0]), column(one, xy[1])
+            u, v = (column(result["names"], piece, n) for n in xy)
             yield u, v, label, d == 1 and len(u) > 1
 
     ok = [(w, r) for w, r in zip(points, results) if r is not None and "error" not in r]
@@ -580,29 +564,23 @@ def picture(axes: Sequence[Axis], points, results, xy, angles: dict, title: str,
         ax.set_zlabel(axes[k].column)
         ax.set_title(f"{title}: {len(ok)} of {len(points)} sections")
         return figure_bytes(fig, fmt), layout
-    if len(swept) >= 2:
-        rows_axis, cols_axis = swept[0], swept[1]
+    two = len(swept) == 2
+    if two:
+        rows_axis, cols_axis = swept
         nrows, ncols = len(axes[rows_axis].values), len(axes[cols_axis].values)
-        extra = [k for k in swept[2:]]
-        if extra:  # more than two swept: one panel per grid point, rows of up to 4
-            rows_axis = cols_axis = None
     else:
-        rows_axis = cols_axis = None
-    if rows_axis is None:
         ncols = min(4, len(points))
         nrows = -(-len(points) // ncols)
     size = 2.6
     fig = Figure(figsize=(size * ncols + 0.6, size * nrows + 0.8), dpi=100)
     grid_axes = fig.subplots(nrows, ncols, squeeze=False, sharex=True, sharey=True)
     for s, (where, result) in enumerate(zip(points, results)):
-        if rows_axis is not None:
-            ax = grid_axes[where[rows_axis]][where[cols_axis]]
-        else:
-            ax = grid_axes[s // ncols][s % ncols]
-        if rows_axis is not None:  # the values on the margins: columns above, rows left
-            name = axes[cols_axis].labels[where[cols_axis]] if where[rows_axis] == 0 else ""
-            if where[cols_axis] == 0:
-                ax.annotate(axes[rows_axis].labels[where[rows_axis]], (-0.32, 0.5),
+        row, col = (where[rows_axis], where[cols_axis]) if two else divmod(s, ncols)
+        ax = grid_axes[row][col]
+        if two:  # the values on the margins: columns above, rows left
+            name = axes[cols_axis].labels[col] if row == 0 else ""
+            if col == 0:
+                ax.annotate(axes[rows_axis].labels[row], (-0.32, 0.5),
                             xycoords="axes fraction", rotation=90, ha="center",
                             va="center", fontsize=8)
         else:
@@ -621,9 +599,8 @@ def picture(axes: Sequence[Axis], points, results, xy, angles: dict, title: str,
         ax.set_title(name, fontsize=8)
         ax.grid(True, linewidth=0.3, alpha=0.5)
         ax.tick_params(labelsize=7)
-    for s in range(len(points), nrows * ncols):
-        if rows_axis is None:
-            grid_axes[s // ncols][s % ncols].set_visible(False)
+    for s in range(len(points), nrows * ncols):  # the last row's unused panels
+        grid_axes[s // ncols][s % ncols].set_visible(False)
     for ax in grid_axes[-1]:
         ax.set_xlabel(label(xy[0]), fontsize=8)
     for row in grid_axes:

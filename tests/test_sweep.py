@@ -52,7 +52,7 @@ def _rows(text: str) -> list[list[str]]:
 # ------------------------------------------------------------------- values
 def _axis(text: str, file: str = GS):
     system = compile_file(file, Options())
-    return sweep.parse_axis(text, 1, system, "--section 1")
+    return sweep.parse_axis(text, system, "--section 1")
 
 
 def test_a_range_has_both_ends_and_exact_values():
@@ -166,8 +166,8 @@ def test_the_picture_overlays_a_swept_coordinate_in_3d_and_grids_two(heights):
     cells = sweep.grid(axes)
     cache = sweep.Cache(str(folder / "cache"))
     system = compile_file(GS, Options())
-    jobs = [sweep.Job(Path(GS).read_text(), GS, None, None, None, None, False, (), (),
-                      (axes[0].sections[k],), points=int(POINTS)) for (k,) in cells]
+    jobs = [sweep.Job(Path(GS).read_text(), GS, (axes[0].sections[k],),
+                      points=int(POINTS)) for (k,) in cells]
     keys = [sweep.job_key(sweep.system_digest(system), j) for j in jobs]
     results = [cache.load(k) for k in keys]
     assert all(r is not None for r in results)  # the CLI's keys are the API's
@@ -202,8 +202,8 @@ def test_a_killed_worker_loses_no_section(heights, tmp_path):
         axes = [_axis(HEIGHTS)]
         cells = sweep.grid(axes)
         system = compile_file(GS, Options())
-        jobs = [sweep.Job(Path(GS).read_text(), GS, None, None, None, None, False, (), (),
-                          (axes[0].sections[k],), points=int(POINTS)) for (k,) in cells]
+        jobs = [sweep.Job(Path(GS).read_text(), GS, (axes[0].sections[k],),
+                          points=int(POINTS)) for (k,) in cells]
         keys = [sweep.job_key(sweep.system_digest(system), j) for j in jobs]
         reference = sweep.Cache(str(folder / "cache"))
         pids = client.run(os.getpid)
@@ -284,9 +284,8 @@ def test_the_same_sections_twice_on_one_cluster(cluster):
     from distributed import Client
     path = EXAMPLES / "three_r_joints.mbs"
     system = compile_file(str(path), Options())
-    axis = sweep.parse_axis("P.x = 2, 3, 4", 1, system, "--section 1")
-    jobs = [sweep.Job(path.read_text(), str(path), None, None, None, None, False, (), (),
-                      (s,), points=20) for s in axis.sections]
+    axis = sweep.parse_axis("P.x = 2, 3, 4", system, "--section 1")
+    jobs = [sweep.Job(path.read_text(), str(path), (s,), points=20) for s in axis.sections]
     keys = [sweep.job_key(sweep.system_digest(system), j) for j in jobs]
     with Client(cluster.scheduler_address) as client:
         for _ in range(3):
@@ -297,10 +296,10 @@ def test_the_same_sections_twice_on_one_cluster(cluster):
             assert not [r["error"] for r in results.values() if "error" in r]
 
 
-def test_the_cache_key_follows_the_system_and_the_options(tmp_path):
+def test_the_cache_key_follows_the_system_and_the_options(tmp_path, monkeypatch):
     system = compile_file(GS, Options())
     text = Path(GS).read_text()
-    job = sweep.Job(text, GS, None, None, None, None, False, (), (), ("platform.z = 1.1",))
+    job = sweep.Job(text, GS, ("platform.z = 1.1",))
     key = sweep.job_key(sweep.system_digest(system), job)
     assert key == sweep.job_key(sweep.system_digest(compile_file(GS, Options())), job)
     changed = tmp_path / "gs.mbs"
@@ -316,12 +315,8 @@ def test_the_cache_key_follows_the_system_and_the_options(tmp_path):
     assert sweep.job_key(sweep.system_digest(system),
                          dataclasses.replace(job, file="elsewhere.mbs")) == key
     # another mbsl (its code changed, the version number perhaps not) has its own results
-    digest = sweep.code_digest()
-    try:
-        sweep._CODE = "another"
-        assert sweep.job_key(sweep.system_digest(system), job) != key
-    finally:
-        sweep._CODE = digest
+    monkeypatch.setattr(sweep, "code_digest", lambda: "another")
+    assert sweep.job_key(sweep.system_digest(system), job) != key
 
 
 def test_a_damaged_cache_entry_is_computed_again(tmp_path):

@@ -381,5 +381,14 @@ def render_param(system: System, options: TargetOptions) -> str:
                            sigma=options.sigma)
 
 
+def solver_inputs(system: System, name: str, sigma: float, source_name: str) -> dict:
+    """The two files the cuik binary reads for ``cuik NAME``: {NAME.cuik: the system,
+    NAME.param: SIGMA} (mbslc solve, and each section of mbslc sweep --solve)."""
+    from . import prepare
+    opts = TargetOptions(sigma=sigma, source_name=source_name)
+    return {name + ".cuik": TARGET.render(prepare(system, TARGET), opts),
+            name + ".param": render_param(system, opts)}
+
+
 TARGET = Target("cuik", "input for the CUIK branch-and-prune solver", ".cuik", render,
                 passes=(monomials.run,))
