@@ -517,23 +517,16 @@ def picture(axes: Sequence[Axis], points, results, xy, angles: dict, title: str,
     import numpy as np
     from matplotlib.figure import Figure
 
-    from .trace import figure_bytes
+    from .trace import figure_bytes, named_column
     matplotlib.rcParams["svg.hashsalt"] = "mbsl"
     swept = [k for k, a in enumerate(axes) if len(a.sections) > 1]
-
-    def column(names, pts, name):
-        """A variable's values, or an angle's (radians, from its cosine and sine)."""
-        if name in names:
-            return pts[:, names.index(name)]
-        c, s = angles[name]
-        return np.arctan2(pts[:, names.index(s)], pts[:, names.index(c)])
 
     def pieces(result):
         """(u, v, component, drawn as a line?) of each piece: curves as lines; points,
         surfaces' samples and a curve seen end-on as dots."""
         dims = result.get("piece_dimensions") or [result["dimension"]] * len(result["pieces"])
         for piece, label, d in zip(result["pieces"], result["labels"], dims):
-            u, v = (column(result["names"], piece, n) for n in xy)
+            u, v = (named_column(result["names"], piece, n, angles) for n in xy)
             yield u, v, label, d == 1 and len(u) > 1
 
     ok = [(w, r) for w, r in zip(points, results) if r is not None and "error" not in r]

@@ -981,10 +981,16 @@ def components_sentence(result: TraceResult) -> Optional[str]:
 
 def column(num: NumericSystem, points: np.ndarray, name: str, angles: dict) -> np.ndarray:
     """The values of a variable, or of an angle (radians, from its cosine and sine)."""
-    if name in num.names:
-        return points[:, num.index(name)]
+    return named_column(num.names, points, name, angles)
+
+
+def named_column(names, points: np.ndarray, name: str, angles: dict) -> np.ndarray:
+    """column() for points whose variables are names, in order (a sweep's results)."""
+    names = list(names)
+    if name in names:
+        return points[:, names.index(name)]
     c, s = angles[name]
-    return np.arctan2(points[:, num.index(s)], points[:, num.index(c)])
+    return np.arctan2(points[:, names.index(s)], points[:, names.index(c)])
 
 
 def empty_sentence(seeds: int) -> str:
