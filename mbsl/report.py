@@ -468,13 +468,9 @@ def rank_drop_report(system: System, starts: int = SINGULAR_STARTS,
     involved = [rank.multipliers[i][1] for i in range(len(rows))
                 if np.max(np.abs(left[i])) > 1e-6]
     mech = system.mechanism
-    joints: list[str] = []
-    for i in involved:
-        name = _joint_of(system, system.equations[i].origin)
-        if name is not None and name not in joints:
-            joints.append(name)
-    if mech is not None and joints and len(joints) == len(
-            {_joint_of(system, system.equations[i].origin) for i in involved}):
+    owners = [_joint_of(system, system.equations[i].origin) for i in involved]
+    joints = list(dict.fromkeys(n for n in owners if n is not None))
+    if mech is not None and joints and None not in owners:  # every row a joint's
         model = mech.model
         which = "the constraints of " + ", ".join(
             f"{model.joint(n).kind} {n}" for n in joints)
