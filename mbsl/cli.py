@@ -317,9 +317,9 @@ def _plot_name(system, name: str, angles: dict) -> str:
 def _plot_pair(system, plot) -> tuple[tuple[str, str], dict]:
     """The two variables (or angles) of a trace picture, --plot's or by default the first
     two variables of interest, then the others; and the angles {name: (cos, sin)}."""
+    from .trace import system_angles
     names = system.variable_names()
-    angles = {a.name: (a.cos, a.sin) for a in system.angles
-              if a.cos in names and a.sin in names}
+    angles = system_angles(system)
     if plot is not None:
         xy = tuple(plot)
         if len(xy) != 2:
@@ -716,7 +716,7 @@ def _read_sol(path: str, reporter: "_Reporter", partial: bool = False):
 
 def _angle_items(angles: dict, seq) -> list:
     """seq with an angle in place of its cosine and sine when both are listed."""
-    of_pair = {n: a for a, pair in angles.items() for n in pair}
+    of_pair = {n: a for a, pair in angles.items() if isinstance(pair, tuple) for n in pair}
     listed = set(seq)
     return list(dict.fromkeys(of_pair[n] if n in of_pair and set(angles[of_pair[n]]) <= listed
                               else n for n in seq))
@@ -869,6 +869,10 @@ def _compare(path: str, system, num, result, xy, angles, reporter):
     sol = _read_sol(path, reporter)
     rename = safe_names(system)  # the names the cuik target writes, as in the boxes
     for n in xy:
+        if isinstance(angles.get(n), dict):  # a joint angle that is a difference
+            raise MbslError(f"--compare: '{n}' is a combination of angles ("
+                            + ", ".join(angles[n]) + "); CUIK's boxes are drawn in "
+                            "variables or angles of the system: choose them with --plot")
         needed = angles[n] if n in angles else (n,)
         missing = [rename.get(m, m) for m in needed if rename.get(m, m) not in sol.names]
         if missing:
@@ -889,7 +893,8 @@ def _finish_sol(args, sol, fmt, preferred, angles, rename, prefix: str) -> int:
     from .boxes import csv_text as boxes_csv, draw_boxes, plot_variables, summary
     outputs = []
     if sol.boxes and (args.output is not None or args.plot is not None):
-        box_angles = {a: (rename.get(c, c), rename.get(s, s)) for a, (c, s) in angles.items()}
+        box_angles = {a: (rename.get(pair[0], pair[0]), rename.get(pair[1], pair[1]))
+                      for a, pair in angles.items() if isinstance(pair, tuple)}
         plot = None if args.plot is None else [rename.get(n, n) for n in args.plot]
         xy = plot_variables(sol, plot, [rename.get(n, n) for n in preferred], box_angles)
         if args.output is not None:

@@ -984,12 +984,39 @@ def column(num: NumericSystem, points: np.ndarray, name: str, angles: dict) -> n
     return named_column(num.names, points, name, angles)
 
 
+class AngleSum(dict):
+    """An angle that is a combination of the system's angles, {angle: coefficient}: a
+    mechanism's joint between two bodies whose angles are the variables (a chain of
+    parallel axes, a planar loop), j3 = angle(fore) - angle(upper)."""
+
+
+def system_angles(system) -> dict:
+    """The angles a picture or a column may name: each angle of the system whose cosine and
+    sine are variables, {name: (cos, sin)}, and each joint angle of a mechanism that is a
+    combination of those, {name: AngleSum}."""
+    names = set(system.variable_names())
+    angles = {a.name: (a.cos, a.sin) for a in system.angles
+              if a.cos in names and a.sin in names}
+    mech = system.mechanism
+    for name, q in (mech.quantities.items() if mech is not None else ()):
+        if q.kind != "angle" or q.variables or name in angles or "." in name:
+            continue
+        terms = q.expr.as_coefficients_dict()  # a linear combination: {symbol: number}
+        if terms and all(getattr(t, "name", None) in angles for t in terms):
+            angles[name] = AngleSum(sorted((t.name, float(k)) for t, k in terms.items()))
+    return angles
+
+
 def named_column(names, points: np.ndarray, name: str, angles: dict) -> np.ndarray:
     """column() for points whose variables are names, in order (a sweep's results)."""
     names = list(names)
     if name in names:
         return points[:, names.index(name)]
-    c, s = angles[name]
+    pair = angles[name]
+    if isinstance(pair, AngleSum):  # in (-pi, pi], as atan2's
+        total = sum(k * named_column(names, points, a, angles) for a, k in pair.items())
+        return np.pi - np.mod(np.pi - total, 2 * np.pi)
+    c, s = pair
     return np.arctan2(points[:, names.index(s)], points[:, names.index(c)])
 
 

@@ -32,7 +32,7 @@ from mbsl.errors import MbslError
 from mbsl.numeric import PHI_KINDS, NumericSystem
 from mbsl.passes import Options
 from mbsl.report import check_report, degeneracy_report
-from mbsl.trace import trace
+from mbsl.trace import AngleSum, named_column, system_angles, trace
 
 X, Y, Z = np.eye(3)
 A2, D3, D4 = 0.43, 0.15, 0.38
@@ -100,6 +100,8 @@ def puma_fk(q) -> tuple[dict, np.ndarray]:
         out.update({f"c_j{k + 1}": np.cos(t), f"s_j{k + 1}": np.sin(t)})
         if name != "waist":  # the waist turns from the ground: no variables of its own
             out.update(frame(name, r))
+    # the forearm's angle about the shoulder's axis (j3's is parallel): j2 + j3
+    out.update({"c_fore": np.cos(q[1] + q[2]), "s_fore": np.sin(q[1] + q[2])})
     out.update({"hand_x": p[0], "hand_y": p[1], "hand_z": p[2], "d_j6": 1.0})
     jac = np.array([np.concatenate([np.cross(a, p - o), a]) for a, o in cols]).T
     return out, jac
@@ -128,10 +130,10 @@ def test_pose_of_interest_gets_six_rows_without_multiplier(puma):
 def test_check_says_dimension_five_and_no_degenerate_block(puma):
     numeric, warnings = degeneracy_report(puma)
     report = check_report(puma, numeric, len(warnings))
-    assert "expected dimension: 5 (nu + ne' - ne - 1 = 12 + 49 - 55 - 1)" in report
-    assert "rank dPhi_q: 55 = ne (no redundant equation)" in report
+    assert "expected dimension: 5 (nu + ne' - ne - 1 = 12 + 40 - 46 - 1)" in report
+    assert "rank dPhi_q: 46 = ne (no redundant equation)" in report
     assert "mobility (numerical): 6" in report
-    assert re.search(r"multiplier block dPhi_z: rank 49 = ne' \(generically full", report)
+    assert re.search(r"multiplier block dPhi_z: rank 40 = ne' \(generically full", report)
     assert not warnings and not puma.warnings
 
 
@@ -177,23 +179,24 @@ def test_puma_singular_exactly_where_the_geometric_jacobian_is(puma):
 def puma_section_trace():
     system = compile_text(PUMA, "puma_arm.mbs")
     num = NumericSystem.from_system(system)
-    return num, trace(num, 200, 0.05, 0)
+    result = trace(num, 200, 0.05, 0)
+    # the joint angles at the traced points: variables, or (j3, after the parallel j2)
+    # the difference of two bodies' angles
+    angles = system_angles(system)
+    assert isinstance(angles["j3"], AngleSum) and dict(angles["j3"]) == {"fore": 1, "j2": -1}
+    result.joints = np.array([named_column(num.names, result.points, f"j{k}", angles)
+                              for k in range(1, 7)]).T
+    return num, result
 
 
 SECTION = {0: 0.3, 1: 0.5, 3: 0.2, 5: 0.1}  # the example's section: j1, j2, j4, j6
-
-
-def _angles(num, x) -> np.ndarray:
-    return np.array([np.arctan2(x[num.index(f"s_j{k}")], x[num.index(f"c_j{k}")])
-                     for k in range(1, 7)])
 
 
 def test_traced_section_is_on_the_textbook_families(puma_section_trace):
     num, result = puma_section_trace
     pts = result.points
     assert len(pts) > 500
-    for x in pts:
-        q = _angles(num, x)
+    for q in result.joints:
         for k, v in SECTION.items():
             assert abs(q[k] - v) < 1e-8
         assert min(abs(f) for f in textbook_factors(q)) < 1e-6, q
@@ -204,7 +207,7 @@ def test_every_textbook_curve_of_the_section_is_traced(puma_section_trace):
     points: the wrist lines j5 = 0, pi; the elbow lines j3 = 0, pi; the shoulder lines
     j3 = ±acos(-a2 cos j2 / d4) - j2 (at j2 = 0.5: 2.524 and 2.760)."""
     num, result = puma_section_trace
-    traced = np.array([_angles(num, x)[[2, 4]] for x in result.points])
+    traced = result.joints[:, [2, 4]]
 
     def near(j3, j5):
         d = np.abs(traced - [j3, j5])
@@ -258,6 +261,7 @@ def five_r_fk(q) -> tuple[dict, np.ndarray]:
             out.update(frame(name, r))
     tip = p + r @ [0.1, 0, 0]
     axis = r[:, 0]
+    out.update({"c_fore": np.cos(q[1] + q[2]), "s_fore": np.sin(q[1] + q[2])})  # j2 ∥ j3
     out.update({"T_x": tip[0], "T_y": tip[1], "T_z": tip[2], "d_j5": 1.0})
     jac = np.array([np.concatenate([np.cross(a, tip - o), np.cross(a, axis)])
                     for a, o in cols]).T

@@ -312,8 +312,10 @@ def elbow(j1, j2, j3) -> dict:
     upper = base @ rot(Y, j2)
     fore = upper @ rot(Y, j3)
     tip = np.array([0, 0, H]) + upper @ [L2, 0, 0] + fore @ [L3, 0, 0]
-    out = {**frame("upper", upper), **frame("fore", fore)}
-    for name, t in (("j1", j1), ("j2", j2), ("j3", j3)):
+    out = {}
+    # j2 and j3 have parallel axes: the forearm's angle about them, j2 + j3, is the
+    # variable (the shoulder's is j2's own); no frame variables
+    for name, t in (("j1", j1), ("j2", j2), ("fore", j2 + j3)):
         out.update(angle(name, t))
     out.update({f"P_{c}": tip[i] for i, c in enumerate("xyz")})
     return out
@@ -323,7 +325,7 @@ def test_elbow_arm_numerical_truth():
     e = phi("elbow_arm")
     generic = elbow(0.3, 0.4, 0.9)
     assert e.residual(generic) < 1e-12
-    assert e.rank_q(generic) == e.num.m == 24
+    assert e.rank_q(generic) == e.num.m == 6
     assert e.smin_z(generic) > 1e-2
     # on the base axis: l2 cos j2 + l3 cos(j2 + j3) = 0 puts the tip at x = y = 0
     j3 = 1.0

@@ -174,13 +174,18 @@ class ChainSolver:
 
     def solve(self, joints: dict, name_of: dict) -> np.ndarray:
         x = dict.fromkeys(self.names, 0.0)
+        mech = self.system.mechanism
+        angles = {}
         for joint, value in joints.items():
-            c, s = self.angles.get(name_of[joint], (None, None)) if name_of[joint] in \
-                self.angles else (None, None)
-            if c is not None:
-                x[c], x[s] = math.cos(value), math.sin(value)
+            if mech.quantities[name_of[joint]].kind == "angle":
+                angles[name_of[joint]] = value
             else:  # a prismatic joint's distance
                 x[name_of[joint]] = value
+        # a joint's angle is its own variable, or (parallel axes) a difference of its
+        # bodies' angles about the common axis
+        for name, value in mech.angles_at(angles).items():
+            c, s = self.angles[name]
+            x[c], x[s] = math.cos(value), math.sin(value)
         for var, f in self.order:
             coeffs = [complex(c) for c in f(*[x[n] for n in self.names])]
             roots = np.roots(coeffs)
@@ -220,8 +225,8 @@ def _tip_frame(system, imported, tip_link: str, vec: np.ndarray):
     quantities = system.mechanism.quantities
     point = tip_link if f"{tip_link}.x" in quantities and tip_link != body else body
     p = np.array([float(quantities[f"{point}.{x}"].expr.xreplace(subs)) for x in "xyz"])
-    frame = quantities[f"{body}.orientation"].variables
-    M = np.array([[value[frame[3 * k + i]] for k in range(3)] for i in range(3)])
+    # the body's frame [u v w]: its variables, or expressions in the joints' angles
+    M = np.array(quantities[f"{body}.orientation"].expr.xreplace(subs), dtype=float)
     # C of the tip: the body's comment (identity when absent); a fixed tip frame's own
     line = next(ln for ln in imported.text.splitlines()
                 if ln.startswith(f"body {body} ") or ln == f"body {body}")

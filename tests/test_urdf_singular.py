@@ -28,7 +28,7 @@ from conftest import IN_CI
 from mbsl.driver import compile_text
 from mbsl.frontend.urdf import import_text
 from mbsl.numeric import NumericSystem
-from mbsl.trace import limit_causes, trace
+from mbsl.trace import limit_causes, named_column, system_angles, trace
 
 URDF = Path(__file__).resolve().parent / "urdf"
 
@@ -87,7 +87,7 @@ class Oracle:
 def traced(path: Path, section: str, tip=None):
     imported = import_text(path.read_text(), path.name, tip=tip)
     system = compile_text(imported.text + f"section {section}\n", path.stem + ".mbs")
-    num = NumericSystem.from_system(system)
+    num = numeric(system)
     return system, num, trace(num, 200, 0.05, 0)
 
 
@@ -96,8 +96,16 @@ def gap(a: float, b: float) -> float:
     return abs((a - b + np.pi) % (2 * np.pi) - np.pi)
 
 
+def numeric(system) -> NumericSystem:
+    """The system's NumericSystem, with its angles by name (system_angles: a joint after a
+    parallel one is a difference of two bodies' angles)."""
+    num = NumericSystem.from_system(system)
+    num.joint_angles = system_angles(system)
+    return num
+
+
 def joint_values(num, x, joints) -> dict:
-    return {j: float(np.arctan2(x[num.index(f"s_{j}")], x[num.index(f"c_{j}")]))
+    return {j: float(named_column(num.names, np.asarray(x)[None, :], j, num.joint_angles)[0])
             for j in joints}
 
 
@@ -234,7 +242,7 @@ def test_so100_outputs_are_the_tip_position_and_an_axis_it_turns():
     system = compile_text(imported.text + "section " + ", ".join(
         f"{k} = {v}" for k, v in fixed.items()) + "\n", "so100.mbs")
     assert system.expected_dimension == 1
-    num = NumericSystem.from_system(system)
+    num = numeric(system)
     result = trace(num, 200, 0.05, 0)
     assert len(result.points) > 50
     oracle = Oracle(SO100, "gripper")
@@ -276,7 +284,7 @@ def test_double_pendulum_outputs_its_tip_in_the_plane_of_motion():
     assert "output link2_com.y, link2_com.z  #" in imported.text
     system = compile_text(imported.text, "double_pendulum.mbs")
     assert system.expected_dimension == 1
-    num = NumericSystem.from_system(system)
+    num = numeric(system)
     result = trace(num, 200, 0.05, 0)
     assert len(result.points) > 50
     oracle = Oracle(DOUBLE, "link2")

@@ -242,8 +242,16 @@ def _index(a: Analysis) -> None:
                 doc.append("joints: " + ", ".join(f"{j.kind} `{j.name.name}`" for j in joints))
             if mech is not None and name in mech.class_angles:
                 ca = mech.class_angles[name]
-                doc.append(f"orientation: `{ca[0]}`, `{ca[1]}`" if ca else
-                           "orientation: fixed (translates only, or moves with the ground's)")
+                rotation = mech.quantities.get(f"{name}.orientation")
+                if ca:
+                    doc.append("orientation: " + ", ".join(f"`{n}`" for n in ca[:3])
+                               + (", ..." if len(ca) > 3 else ""))
+                elif rotation is not None and rotation.expr.free_symbols:
+                    doc.append("orientation: its parent's turned by its joint (expressions in "
+                               "the joint angles, no variables of its own)")
+                else:
+                    doc.append("orientation: fixed (translates only, or moves with the "
+                               "ground's)")
             add(Symbol(name, "body", st.name.span, st.span,
                        f"body {name}" + (" translating" if st.translating else ""),
                        "; ".join(doc)))

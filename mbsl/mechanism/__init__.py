@@ -50,6 +50,26 @@ class Mechanism:
             object.__setattr__(self, "_drawing", made)
         return made
 
+    def angles_at(self, joints: dict) -> dict:
+        """The IR angles' values (name -> radians) at given joint angles (joint -> radians).
+
+        A revolute joint's angle is its own IR angle, or (in a chain of parallel axes, or a
+        planar loop) a difference of its bodies' angles: each given joint is one linear
+        equation in the IR angles, solved together; an angle they do not determine is an
+        error."""
+        import numpy as np
+        exprs = [(self.quantities[name].expr, value) for name, value in joints.items()]
+        symbols = sorted({s for e, _ in exprs for s in e.free_symbols}, key=lambda s: s.name)
+        a = np.array([[float(e.coeff(s)) for s in symbols] for e, _ in exprs])
+        b = np.array([float(v) for _, v in exprs])
+        if not symbols:
+            return {}
+        x, _, rank, _ = np.linalg.lstsq(a, b, rcond=None)
+        if rank < len(symbols):
+            raise ValueError("the given joint angles do not determine every angle: "
+                             + ", ".join(s.name for s in symbols))
+        return {s.name: float(v) for s, v in zip(symbols, x)}
+
     def variables_of(self, name: str) -> tuple[str, ...]:
         q = self.quantities.get(name)
         return q.variables if q is not None else ()

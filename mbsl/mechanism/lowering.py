@@ -279,8 +279,18 @@ class Lowering:
             if cls is None:
                 out = [b + _scale(k, fk) for b, fk in zip(out, f)]
             else:
-                radius = math.sqrt(sum(fk * fk for fk in f)) * k.magnitude
-                out = [b.widen(radius) for b in out]
+                radius = math.sqrt(sum(fk * fk for fk in f))
+                axis = self.fixed_axis(cls)
+                if axis is None:
+                    out = [b.widen(radius * k.magnitude) for b in out]
+                else:
+                    # turning about a fixed axis a: the component along a stays, the rest
+                    # (of length r) turns in the plane across a, ±r·sqrt(1 - a_i²) in axis i
+                    along = sum(fk * ak for fk, ak in zip(f, axis))
+                    r = math.sqrt(max(0.0, radius * radius - along * along))
+                    out = [b + _product(k, Interval(along * ak - r * math.sqrt(max(0.0, 1 - ak * ak)),
+                                                    along * ak + r * math.sqrt(max(0.0, 1 - ak * ak))))
+                           for b, ak in zip(out, axis)]
         return tuple(out)
 
     # ------------------------------------------------------------- ranges
@@ -389,6 +399,7 @@ class Lowering:
         self.root_names = {root: self.root_variable_names(root) for root in m.roots[1:]}
         self.distance_ranges()
         self.positions()
+        self.settle()
         self.floating_boxes()
         for j in m.joints:
             if j.kind == "leg" or (j.kind == "prismatic" and j.name in self.closure_names):
@@ -402,6 +413,13 @@ class Lowering:
     def orientation(self):
         """The geometry's rotations of the classes (variables, names)."""
         raise NotImplementedError
+
+    def settle(self):
+        """The geometry's last choices of its rotations' form, once the positions are known."""
+
+    def fixed_axis(self, cls: str):
+        """The world axis a class turns about where it is one fixed axis, else None."""
+        return None
 
     def root_variable_names(self, root: str) -> tuple:
         """A floating root's position variables: root_x, ..., or a named point's when the
@@ -649,6 +667,11 @@ def _end_text(a) -> str:
     if a.point:
         return a.point
     return f"{a.body}({', '.join(sympy.sstr(c) for c in a.coords)})"
+
+
+def _product(p: Interval, q: Interval) -> Interval:
+    ends = [p.lo * q.lo, p.lo * q.hi, p.hi * q.lo, p.hi * q.hi]
+    return Interval(min(ends), max(ends))
 
 
 def _scale(k: Interval, f: float) -> Interval:

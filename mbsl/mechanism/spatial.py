@@ -34,6 +34,7 @@ from typing import Optional
 
 import sympy
 
+from ..algebra import expand
 from ..errors import MbslError, Note
 from ..ir import Angle, Origin, Variable
 from .lowering import ONE, ZERO, Lowering, Quantity
@@ -62,23 +63,35 @@ def dot(p, q):
 
 @dataclass
 class Frame:
-    """The rotation of a class: its axes' variable names, or None for the identity."""
+    """The rotation of a class: its axes' variable names, or None where they are expressions.
 
-    kind: str  # "fixed", "free", "revolute" or "universal"
+    A ``layer`` frame is R = R(anchor)·Rot(axis, φ): the class turns through revolute
+    joints with parallel axes (one, or a chain of them) from its anchor, a class whose
+    rotation has degree at most 1 (fixed, or variables, or turned from a fixed one). φ is
+    one angle: the joint's own when one joint turns the class from the anchor; the class's
+    absolute angle about the axis when it follows a chain of parallel axes (as the planar
+    lowering writes a planar chain)."""
+
+    kind: str  # "fixed", "free", "attached", "layer" or "universal"
     names: Optional[tuple[tuple[str, str, str], ...]] = None  # (u, v, w), each (x, y, z)
     joint: Optional[str] = None
     parent: Optional[str] = None  # the class it turns from
     sign: int = 1  # +1: the class is the joint's second body
     origin: Optional[Origin] = None
 
-    exprs: Optional[list] = None  # the axes as expressions, when they are not variables
+    exprs: Optional[list] = None  # the axes as expressions (a layer frame's value)
+    anchor: Optional[str] = None  # layer: the class it turns from, about one axis
+    axis: Optional[tuple] = None  # layer: the axis, in the anchor's frame
+    phi: Optional[sympy.Expr] = None  # layer: φ as a combination of IR angle symbols
+    cs: Optional[tuple] = None  # layer: (cos φ, sin φ) in the system's variables
+    degree: int = 1  # the degree of its axes' entries in the system's variables
 
     def columns(self):
+        if self.names is not None:
+            return [[sympy.Symbol(n) for n in axis] for axis in self.names]
         if self.exprs is not None:
             return self.exprs
-        if self.names is None:
-            return [[ONE if i == k else ZERO for i in range(3)] for k in range(3)]
-        return [[sympy.Symbol(n) for n in axis] for axis in self.names]
+        return [[ONE if i == k else ZERO for i in range(3)] for k in range(3)]
 
 
 def _frame_names(prefix: str):
@@ -94,12 +107,20 @@ class SpatialLowering(Lowering):
         self.joint_angles: dict[str, tuple[str, ...]] = {}  # joint -> its IR angles' names
         self.cross_frames: dict[str, tuple] = {}  # universal joint -> M's names
         self.defined_angles: list[Joint] = []  # closure revolute joints with variables
+        self.layer_joint: dict[str, sympy.Expr] = {}  # a joint between two bodies of one
+        #   layer, its angle no variable: the difference of their angles
+        self.layer_defined: dict[str, tuple] = {}  # class -> (joint, parent, σ): its angle
+        #   defined from the joint's, φ = φ(parent) + σ·J
+        self.layer_angle: dict[str, Angle] = {}  # class -> its own angle in a layer
+        self.layers: list[str] = []  # the layer classes, parent first
+        self.layer_of_joint: dict[str, str] = {}  # joint -> the class whose layer angle it
+        #   turns
         for b in m.bodies:
             rep = self.class_of[b.name]
             if rep in self.frames:
                 continue
             if rep in self.fixed:
-                self.frames[rep] = Frame("fixed")
+                self.frames[rep] = Frame("fixed", degree=0)
             else:
                 self.frames[rep] = Frame("free", _frame_names(rep), origin=Origin(
                     "mechanism", f"rotation of body {rep}", m.body(rep).span))
@@ -121,19 +142,11 @@ class SpatialLowering(Lowering):
             if child in posed:
                 self.attach(j, child, parent, sign)
                 continue
-            self.frames[child] = Frame(j.kind, _frame_names(child), j.name, parent, sign, origin)
             if j.kind == "revolute":
-                self.add_angle(j, j.name, j.names)
-                self.joint_angles[j.name] = (j.name,)
-                if parent in self.fixed and not any(f"{child}.{a}" in self.required for a in
-                                                    ("orientation",) + DIRECTIONS):
-                    # turning from a fixed frame: the axes are linear in J's cosine and sine,
-                    # no variables needed
-                    c, s = self.angle_symbols(j.name)
-                    rot = rotation(j.axis or (ZERO, ZERO, ONE), c, sign * s)
-                    self.frames[child] = Frame("revolute", None, j.name, parent, sign, origin,
-                                               [[rot[i, k] for i in range(3)] for k in range(3)])
+                self.turn_revolute(j, child, parent, sign, origin)
             else:
+                self.frames[child] = Frame(j.kind, _frame_names(child), j.name, parent, sign,
+                                           origin)
                 self.add_angle(j, f"{j.name}_1", None)
                 self.add_angle(j, f"{j.name}_2", None)
                 self.joint_angles[j.name] = (f"{j.name}_1", f"{j.name}_2")
@@ -141,8 +154,10 @@ class SpatialLowering(Lowering):
                 # M is linear in J_1's cosine and sine)
                 self.cross_frames[j.name] = None if parent in self.fixed else \
                     _frame_names(j.name)
+                self.need_low(parent)
         for j in m.joints:
-            if j.name in self.joint_angles or j.kind not in ("revolute", "universal"):
+            if j.name in self.joint_angles or j.name in self.layer_joint \
+                    or j.kind not in ("revolute", "universal"):
                 continue
             a, b = self.class_of[j.first.body], self.class_of[j.second.body]
             wanted = [n for n in (j.name, f"{j.name}_1", f"{j.name}_2") if n in self.required]
@@ -160,6 +175,110 @@ class SpatialLowering(Lowering):
                                          defined=True))
                 self.joint_angles[j.name] = (j.name,)
                 self.defined_angles.append(j)
+
+    def turn_revolute(self, j: Joint, child: str, parent: str, sign: int, origin: Origin):
+        """The frame of a class turned by a revolute tree joint: R(parent)·Rot(a, ±J).
+
+        If the parent turns about an axis parallel to J's (a chain of parallel axes, as an
+        arm's shoulder and elbow), the child joins the parent's layer: R(anchor)·Rot(a, φ)
+        with φ its own angle about that axis (one variable pair and its circle), or, where
+        J's angle must be a variable, φ = φ(parent) ± J defined from it (two equations, no
+        circle). Else the child starts a layer of its own from the parent, whose rotation
+        then must have degree 1 (a frame of variables, or one turned from a fixed frame)."""
+        axis = tuple(j.axis or (ZERO, ZERO, ONE))
+        pf = self.frames[parent]
+        eps = _parallel(axis, pf.axis) if pf.kind == "layer" else 0
+        if eps:
+            sigma = eps * sign
+            anchor, layer_axis = pf.anchor, pf.axis
+            cos, sin = f"c_{child}", f"s_{child}"
+            if j.name in self.required or j.names is not None:
+                self.add_angle(j, j.name, j.names)
+                self.joint_angles[j.name] = (j.name,)
+                turn = f"+ {j.name}" if sigma > 0 else f"- {j.name}"
+                angle = Angle(child, cos, sin, Origin(
+                    "mechanism", f"angle of body {child} through revolute {j.name}: "
+                                 f"angle({child}) = angle({parent}) {turn}", j.span),
+                    defined=True)
+                phi = pf.phi + sigma * sympy.Symbol(j.name)
+                self.layer_defined[child] = (j.name, parent, sigma)
+            else:
+                angle = Angle(child, cos, sin, Origin(
+                    "mechanism", f"angle of body {child} about the axis of revolute {j.name}, "
+                                 f"parallel to revolute {pf.joint}'s: angle({child}) = "
+                                 f"angle({parent}) {'+' if sigma > 0 else '-'} {j.name}",
+                    j.span))
+                phi = sympy.Symbol(child)
+                self.layer_joint[j.name] = sigma * (phi - pf.phi)
+            self.angles.append(angle)
+            self.layer_angle[child] = angle
+            self.layer_of_joint[j.name] = child
+            cs = (sympy.Symbol(cos), sympy.Symbol(sin))
+        else:
+            self.need_low(parent)
+            anchor, layer_axis = parent, axis
+            self.add_angle(j, j.name, j.names)
+            self.joint_angles[j.name] = (j.name,)
+            c, s = self.angle_symbols(j.name)
+            cs = (c, sign * s)
+            phi = sign * sympy.Symbol(j.name)
+        self.frames[child] = Frame("layer", None, j.name, parent, sign, origin, None, anchor,
+                                   layer_axis, phi, cs, self.frames[anchor].degree + 1)
+        self.layers.append(child)
+        self.layer_exprs(child)
+
+    def layer_exprs(self, cls: str):
+        f = self.frames[cls]
+        anchor = self.frames[f.anchor]
+        rot = rotation(f.axis, *f.cs)
+        cols = anchor.columns()
+        f.exprs = [[expand(sum(rot[i, k] * cols[i][x] for i in range(3))) for x in range(3)]
+                   for k in range(3)]
+        f.degree = 1 if f.names is not None else anchor.degree + 1
+
+    def need_low(self, cls: str, names: bool = False):
+        """A class whose rotation enters a product (a dot product of axes, a slider's
+        stroke times its direction, a leg's squared length): a layer frame of degree 2 is
+        written as nine variables defined by nine equations of degree 2, so no equation's
+        degree exceeds 2 (or with ``names``, any layer frame: its orientation is named)."""
+        f = self.frames[cls]
+        if f.kind == "layer" and f.names is None and (f.degree >= 2 or names):
+            f.names = _frame_names(cls)
+            f.degree = 1
+
+    def settle(self):
+        """After the positions: which layer frames must be variables (need_low's uses), and
+        the layer frames' expressions in their anchors' final axes."""
+        m = self.m
+        for j in m.joints:
+            bodies = ()
+            if j.name in self.closure_names and j.kind in ("revolute", "universal"):
+                bodies = (j.first.body, j.second.body)
+            elif j in self.defined_angles:
+                bodies = (j.first.body, j.second.body)
+            elif j.kind == "prismatic":
+                bodies = (j.first.body,)
+            for b in bodies:
+                self.need_low(self.class_of[b])
+            if j.kind in ("leg", "rod"):
+                for end in (j.first, j.second):
+                    for cls, _ in self.world(end).terms:
+                        if cls is not None:
+                            self.need_low(cls)
+        for name in self.required:
+            base, _, attr = name.partition(".")
+            if (attr == "orientation" or attr in DIRECTIONS) and base in self.class_of:
+                self.need_low(self.class_of[base], names=True)
+        for cls in self.layers:
+            self.layer_exprs(cls)
+
+    def fixed_axis(self, cls: str):
+        """The world axis a class turns about, where it is one fixed axis (a layer turned
+        from a fixed frame), as floats; else None."""
+        f = self.frames.get(cls)
+        if f is None or f.kind != "layer" or self.frames[f.anchor].kind != "fixed":
+            return None
+        return tuple(self.num(a) for a in f.axis)
 
     def posed_classes(self) -> set:
         """The classes whose orientation (or a frame axis) a role names: the map of interest
@@ -199,6 +318,7 @@ class SpatialLowering(Lowering):
         for a universal joint the perpendicular axes (1 constraint)."""
         origin = Origin("mechanism", f"rotation of body {child} (free, held by {j.kind} "
                                      f"{j.name})", j.span)
+        self.need_low(parent)
         self.frames[child] = Frame("attached", _frame_names(child), j.name, parent, sign,
                                    origin)
         self.attached.add(j.name)
@@ -263,6 +383,11 @@ class SpatialLowering(Lowering):
             a = next(a for a in self.angles if a.name == name)
             self.unit_var(a.cos, "cos", a.origin)
             self.unit_var(a.sin, "sin", a.origin)
+        turned = self.layer_of_joint.get(j.name)
+        if turned is not None:  # the angle of the body the joint turns, in its layer
+            angle = self.layer_angle[turned]
+            self.unit_var(angle.cos, "cos", angle.origin)
+            self.unit_var(angle.sin, "sin", angle.origin)
         if self.cross_frames.get(j.name) is not None:
             cross_origin = Origin("mechanism", f"cross frame of universal {j.name}", j.span)
             for axis in self.cross_frames[j.name]:
@@ -293,11 +418,20 @@ class SpatialLowering(Lowering):
                 if f.kind == "attached":
                     j = self.m.joint(f.joint)
                     self.close_orientation(j, self.joint_origin(j, "orientation of"))
-            elif f.kind == "revolute" and f.names is not None:
-                j = self.m.joint(f.joint)
-                c, s = self.angle_symbols(j.name)
-                rot = rotation(j.axis or (ZERO, ZERO, ONE), c, f.sign * s)
-                self.define_frame(f.names, self.frames[f.parent].columns(), rot, f.origin)
+            elif f.kind == "layer":
+                if rep in self.layer_defined:
+                    jname, parent, sigma = self.layer_defined[rep]
+                    pc, ps = self.frames[parent].cs
+                    c, s = self.angle_symbols(jname)
+                    a = self.layer_angle[rep]
+                    # φ = φ(parent) + σ·J
+                    self.eq(sympy.Symbol(a.cos) - (pc * c - sigma * ps * s), a.origin,
+                            f"{a.cos} = cos of {rep}'s angle")
+                    self.eq(sympy.Symbol(a.sin) - (ps * c + sigma * pc * s), a.origin,
+                            f"{a.sin} = sin of {rep}'s angle")
+                if f.names is not None:
+                    self.define_frame(f.names, self.frames[f.anchor].columns(),
+                                      rotation(f.axis, *f.cs), f.origin)
             elif f.kind == "universal":
                 j = self.m.joint(f.joint)
                 (c1, s1), (c2, s2) = (self.angle_symbols(f"{j.name}_1"),
@@ -358,14 +492,21 @@ class SpatialLowering(Lowering):
         for b in self.m.bodies[1:]:
             f = self.frames[self.class_of[b.name]]
             names = () if f.names is None else tuple(n for axis in f.names for n in axis)
-            self.quantities[f"{b.name}.orientation"] = Quantity("orientation", ZERO, names)
+            # the value: R = [u v w] in the system's variables (its own, or the expressions
+            # of a frame turned from another)
+            self.quantities[f"{b.name}.orientation"] = Quantity(
+                "orientation", None, names,
+                make=lambda f=f: sympy.ImmutableMatrix(3, 3, lambda i, k: f.columns()[k][i]))
             for k, axis in enumerate("xyz"):
-                self.quantities[f"{b.name}.{axis}_axis"] = Quantity("direction", ZERO,
-                                                                    names[3 * k: 3 * k + 3])
+                self.quantities[f"{b.name}.{axis}_axis"] = Quantity(
+                    "direction", None, names[3 * k: 3 * k + 3],
+                    make=lambda f=f, k=k: sympy.ImmutableMatrix(f.columns()[k]))
         for j in self.m.joints:
             for name in self.joint_angles.get(j.name, ()):
                 a = next(a for a in self.angles if a.name == name)
                 self.quantities[name] = Quantity("angle", sympy.Symbol(name), (a.cos, a.sin))
+            if j.name in self.layer_joint:
+                self.quantities[j.name] = Quantity("angle", self.layer_joint[j.name])
         for name, span in self.required.items():
             q = self.quantities.get(name)
             if q is not None and q.kind in ("orientation", "direction") and not q.variables \
@@ -414,6 +555,17 @@ def _perpendicular(a):
     """A unit vector perpendicular to the unit vector a, exact."""
     e = [ONE, ZERO, ZERO] if abs(float(a[0])) < 0.9 else [ZERO, ONE, ZERO]
     return list(unit_vector(cross(a, e)))
+
+
+def _parallel(a, b) -> int:
+    """+1 or -1 where the unit vectors a and b are equal or opposite (exactly), else 0."""
+    if b is None:
+        return 0
+    if any(abs(float(x)) > 1e-12 for x in cross(a, b)):
+        return 0
+    if any(sympy.simplify(x) != 0 for x in cross(a, b)):
+        return 0
+    return 1 if float(dot(a, b)) > 0 else -1
 
 
 def rotation_of(factors) -> sympy.Matrix:

@@ -41,7 +41,7 @@ VARIABLES = (
 
 #: Lower and upper bounds of the variables (floats enclosing the exact ranges).
 LOWER = np.array([
-    -1.34019237887,  # P_x
+    -1.1,  # P_x
     -1.3,  # P_y
     -1.6,  # P_z
     -1.0,  # c_q1
@@ -67,8 +67,8 @@ LOWER = np.array([
     -1.0,  # xi9
 ])
 UPPER = np.array([
-    1.34019237887,  # P_x
-    1.4500000000000002,  # P_y
+    1.1,  # P_x
+    1.2000000000000002,  # P_y
     1.6,  # P_z
     1.0,  # c_q1
     1.0,  # s_q1
