@@ -1132,8 +1132,9 @@ def _run_compile(args, reporter: _Reporter) -> int:
 def _run_check(args, reporter: _Reporter) -> int:
     from .report import check_report, degeneracy_report
     system = _compile(args, reporter)
-    numeric, numeric_warnings = degeneracy_report(system)
-    sys.stdout.write(check_report(system, numeric, len(numeric_warnings)))
+    result = degeneracy_report(system)
+    numeric, numeric_warnings = result
+    sys.stdout.write(check_report(system, numeric, len(numeric_warnings), result.sections))
     sys.stdout.flush()  # the report before the warnings on a terminal
     for w in tuple(system.warnings) + tuple(numeric_warnings):
         reporter.show(w)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Optional
 
 from .ir import System
@@ -19,9 +20,12 @@ def _rows_without(rows) -> str:
     return f" (rows {', '.join(str(r + 1) for r in rows)} have no z entry and get none)"
 
 
-def check_report(system: System, numeric: str = "", numeric_warnings: int = 0) -> str:
+def check_report(system: System, numeric: str = "", numeric_warnings: int = 0,
+                 sections: Optional["SectionRank"] = None) -> str:
     """The report; numeric: the lines of the numerical degeneracy test, placed before the
-    warning count (which then includes its numeric_warnings)."""
+    warning count (which then includes its numeric_warnings); sections: the section
+    equations' rank found there (degeneracy_report's .sections), which corrects the
+    expected dimension where they are dependent."""
     lines = [f"mechanism {system.name} ({system.file})"]
     kinds: dict[str, int] = {}
     for e in system.equations:
@@ -48,9 +52,15 @@ def check_report(system: System, numeric: str = "", numeric_warnings: int = 0) -
                      + _rows_without(rank.rows_without_multiplier))
         cut = sum(1 for e in system.equations if e.kind == "section")
         if rank.multipliers and cut:  # the formula says what the number is: sections count
-            lines.append(f"  expected dimension: {system.expected_dimension} "
-                         f"(nu + ne' - ne - 1 - ns = {len(rank.wrt)} + {len(rank.multipliers)} - "
-                         f"{rank.n_phi} - 1 - {cut}, ns section equations)")
+            line = (f"  expected dimension: {system.expected_dimension} "
+                    f"(nu + ne' - ne - 1 - ns = {len(rank.wrt)} + {len(rank.multipliers)} - "
+                    f"{rank.n_phi} - 1 - {cut}, ns section equations)")
+            if sections is not None and sections.dependent:
+                line += (f"; {sections.corrected} with the dependent section equations "
+                         f"counted once (they have rank {sections.rank} on C, not {cut}: "
+                         f"{len(rank.wrt)} + {len(rank.multipliers)} - {rank.n_phi} - 1 - "
+                         f"{sections.rank})")
+            lines.append(line)
         elif rank.multipliers:
             lines.append(f"  expected dimension: {system.expected_dimension} "
                          f"(nu + ne' - ne - 1 = {len(rank.wrt)} + {len(rank.multipliers)} - "
@@ -177,7 +187,7 @@ def degeneracy_report(system: System, configurations: int = 5, tries: int = 400,
 
         from .numeric import assembled_configurations, numeric_rank, phi_indices
     except ImportError as exc:  # pragma: no cover - numpy/scipy are dependencies
-        return f"  numerical check: skipped ({exc.name} is not installed)\n", []
+        return NumericReport(f"  numerical check: skipped ({exc.name} is not installed)\n", [])
     from .errors import Note, warning
 
     if system.mechanism is not None:
@@ -186,7 +196,7 @@ def degeneracy_report(system: System, configurations: int = 5, tries: int = 400,
         configurations = max(configurations, 10)
     num, found = assembled_configurations(system, configurations, tries, seed, circles=True)
     if num is None:
-        return "", []
+        return NumericReport("", [])
     phi, q = phi_indices(system)
     lines = []
     warns = []
@@ -195,7 +205,7 @@ def degeneracy_report(system: System, configurations: int = 5, tries: int = 400,
                      f"ranges) found from {tries} random starts")
         warns.append(warning("no assembled configuration found in the ranges: the mechanism "
                              "may not assemble (check the ranges and the constants)"))
-        return "\n".join(lines) + "\n", warns
+        return NumericReport("\n".join(lines) + "\n", warns)
     ne, nq = len(phi), len(q)
     # the rank with a tolerance of 1e-6: a configuration Newton stopped at 1e-7 from a
     # singular point (residual 1e-14) has singular values of 1e-7 that are not a rank.
@@ -247,6 +257,14 @@ def degeneracy_report(system: System, configurations: int = 5, tries: int = 400,
         warns.extend(m_warns)
         if dependency is not None and not m_warns:  # not expected: see _mobility
             warns.append(warning(message, first, notes))
+    sections = _section_rank(system, num, found, local, ranks, phi)
+    expected = system.expected_dimension
+    if sections is not None and sections.dependent:
+        lines.append(f"  section equations: rank {sections.rank} < ns = {sections.count} on C "
+                     f"({sections.dependent} dependent; expected dimension "
+                     f"{sections.corrected}, not {sections.expected})")
+        warns.append(_section_warning(system, sections))
+        expected = sections.corrected
     rank = system.rank
     if rank is not None and rank.multipliers:
         rows = [phi.index(row) for _, row in rank.multipliers if row in phi]
@@ -265,10 +283,138 @@ def degeneracy_report(system: System, configurations: int = 5, tries: int = 400,
                     "assembled configuration found: dPhi_z^T xi = 0 has a solution everywhere "
                     "and the singularity system holds on all of C", system.wrt_span))
         if mr == nm or not deficient:  # (all of C singular: said above)
-            s_lines, s_warns = rank_drop_report(system, generic=mr)
+            s_lines, s_warns = rank_drop_report(system, generic=mr, expected=expected,
+                                                counted=system.expected_dimension)
             lines.extend(s_lines)
             warns.extend(s_warns)
-    return "\n".join(lines) + "\n", warns
+    return NumericReport("\n".join(lines) + "\n", warns, sections)
+
+
+class NumericReport(tuple):
+    """degeneracy_report's answer: the pair (lines, warnings) it has always returned, and
+    .sections, the section equations' rank on C (a SectionRank, or None: no section, or
+    no regular configuration to measure it at)."""
+
+    def __new__(cls, text: str, warns: list, sections: Optional["SectionRank"] = None):
+        pair = super().__new__(cls, (text, warns))
+        pair.sections = sections
+        return pair
+
+
+@dataclass(frozen=True)
+class SectionRank:
+    """The rank of the section equations on the configuration space C: of their
+    differentials restricted to the tangent space of C (the null space of dΦ_q), the
+    largest at the regular assembled configurations found. Below their count, some cut
+    no freedom of their own (cos j1 = a and sin j1 = b with the circle of j1; a section
+    on a quantity other sections or Φ fix already), and the expected dimension is
+    higher by as many."""
+
+    count: int  # ns: the section equations
+    rank: int
+    expected: int  # the expected dimension as counted (each section equation -1)
+    involved: tuple[int, ...] = ()  # the dependent section equations (System.equations)
+    phi: tuple[int, ...] = ()  # the equations of Φ their dependency goes through
+
+    @property
+    def dependent(self) -> int:
+        return self.count - self.rank
+
+    @property
+    def corrected(self) -> int:
+        return self.expected + self.dependent
+
+
+def _section_rank(system: System, num, found, local, ranks, phi) -> Optional[SectionRank]:
+    """The section equations' rank on C at the assembled configurations found (see
+    SectionRank); None without sections or without a regular configuration."""
+    import numpy as np
+
+    from .errors import MbslError
+    from .numeric import NumericSystem
+
+    sections = [i for i, e in enumerate(system.equations)
+                if e.kind == "section" and e.relation == "="]
+    if not sections or system.rank is None or not system.rank.multipliers:
+        return None
+    try:
+        cut = NumericSystem.from_system(system, equations=sections, variables=num.names)
+    except MbslError:  # a section on a multiplier (a .cuik file's own): not C's
+        return None
+    best = None
+    for k, x in enumerate(found):
+        if local[k] is None:  # a singular point of C: its tangent space is not C's
+            continue
+        _, _, vt = np.linalg.svd(num.J(x), full_matrices=True)
+        tangent = vt[ranks[k]:].T
+        S = cut.J(x)
+        T = S @ tangent
+        scale = max(1.0, float(np.linalg.norm(S, 2)))
+        sv = np.linalg.svd(T, compute_uv=False) if T.size else np.zeros(0)
+        r = int(np.sum(sv > RANK_RTOL * scale))
+        if best is None or r > best[0]:
+            best = (r, k, S, T)
+    if best is None:
+        return None
+    r, k, S, T = best
+    expected = system.expected_dimension
+    if r == len(sections):
+        return SectionRank(len(sections), r, expected)
+    # the combinations of section rows that vanish on C: the left null space of T; each
+    # is a combination of rows of dΦ_q (S^T w in the row space of dΦ_q)
+    if T.size:
+        left = np.linalg.svd(T, full_matrices=True)[0][:, r:]
+    else:  # C is rigid there (no tangent): every section equation cuts nothing
+        left = np.eye(len(sections))
+    involved = tuple(sections[i] for i in range(len(sections))
+                     if np.max(np.abs(left[i])) > 1e-6)
+    J = num.J(found[k])
+    through = set()
+    for w in left.T:
+        g = S.T @ w
+        v = np.linalg.lstsq(J.T, g, rcond=None)[0]
+        big = max(1e-6 * float(np.max(np.abs(v), initial=0.0)), 1e-9)
+        through.update(phi[i] for i in range(len(phi)) if abs(v[i]) > big)
+    return SectionRank(len(sections), r, expected, involved, tuple(sorted(through)))
+
+
+def _section_warning(system: System, sections: SectionRank):
+    """The warning for dependent section equations: the statements, how many are
+    dependent, the equations of Φ their dependency goes through, and the expected
+    dimension corrected."""
+    from .errors import Note, warning
+
+    eqs = system.equations
+    statements = list(dict.fromkeys(eqs[i].origin.span for i in sections.involved))
+    by_place: dict = {}  # "(line 10)": the equations of the statements there
+    for i in sections.involved:
+        o = eqs[i].origin
+        place = o.where()[len(o.description):].strip()
+        if o.description not in by_place.setdefault(place, []):
+            by_place[place].append(o.description)
+    names = "; ".join(" and ".join(d) + f" {place}" for place, d in by_place.items())
+    n = sections.dependent
+    notes = list(dict.fromkeys(Note(eqs[i].origin.where(), eqs[i].origin.span)
+                               for i in sections.involved))
+    by_origin: dict = {}  # the equations of Φ, by the statement they come from
+    for i in sections.phi:
+        by_origin.setdefault((eqs[i].origin.where(), eqs[i].origin.span), []).append(i + 1)
+    phi = [(f"equation{'s' if len(ks) > 1 else ''} {', '.join(map(str, ks))}: {where}", span)
+           for (where, span), ks in by_origin.items()]
+    notes += [Note(words, span) for words, span in phi]
+    via = ", with " + "; ".join(words for words, _ in phi) if phi else ""
+    if sections.count == 1:  # rank 0: it holds on all of C, or what Φ fixes already
+        head = ("the section equation is dependent: it has rank 0 on the configuration "
+                "space C (at the assembled configurations found), so it cuts no freedom")
+    else:
+        head = (f"the section equations are dependent: the {sections.count} of them have "
+                f"rank {sections.rank} on the configuration space C (at the assembled "
+                f"configurations found), so {n} of them cut{'s' if n == 1 else ''} no "
+                f"freedom of {'its' if n == 1 else 'their'} own")
+    message = (f"{head}: {names}{via}; the expected dimension is {sections.corrected}, not "
+               f"the {sections.expected} counted with one freedom per section equation")
+    first = statements[0] if statements else None
+    return warning(message, first, notes)
 
 
 def user_freedoms(system: System) -> tuple[int, int]:
@@ -405,7 +551,8 @@ def singular_points(num, starts: int = SINGULAR_STARTS, seed: int = 0) -> list:
 
 
 def rank_drop_report(system: System, starts: int = SINGULAR_STARTS,
-                     generic: Optional[int] = None) -> tuple[list, list]:
+                     generic: Optional[int] = None, expected: Optional[int] = None,
+                     counted: Optional[int] = None) -> tuple[list, list]:
     """Lines for ``mbslc check`` and warnings: the rank of dΦ_z (the rows with a
     multiplier, the z columns) at singular configurations found numerically.
 
@@ -417,7 +564,12 @@ def rank_drop_report(system: System, starts: int = SINGULAR_STARTS,
     singularity set has a component of higher dimension than expected, which the solver
     must cover with boxes. The local dimension is observed on the whole system
     (trace.observed_dimension); a warning where it exceeds the expected dimension,
-    naming the joints (or equations) whose rows become dependent there."""
+    naming the joints (or equations) whose rows become dependent there.
+
+    expected: the dimension the set should have (default the system's; lower where check
+    found dependent section equations, which counted is then the count of), compared with
+    the dimension observed at every point found: where they disagree other than by a
+    rank drop of 2 or more, a warning says so in plain words (_dimension_disagreement)."""
     import numpy as np
 
     from .errors import Note, warning
@@ -448,12 +600,18 @@ def rank_drop_report(system: System, starts: int = SINGULAR_STARTS,
              f"(the whole system to 1e-10, in the ranges); dPhi_z (generic rank {full}) "
              f"loses {words}"]
     deep = [k for k, d in enumerate(drops) if d >= 2]
+    if expected is None:
+        expected = system.expected_dimension
+    if counted is None:
+        counted = expected
+    observed = [observed_dimension(num, x) for x in points]
+    plain_lines, plain_warns = _dimension_disagreement(
+        system, num, points, observed, set(deep), expected, counted)
+    lines.extend(plain_lines)
     if not deep:
-        return lines, []
-    expected = system.expected_dimension
-    dims = {k: observed_dimension(num, points[k]) for k in deep}
+        return lines, plain_warns
+    dims = {k: observed[k] for k in deep}
     above = [k for k in deep if dims[k] > expected]
-    top = max(dims.values())
     lines.append(f"  rank drops of 2 or more: at {len(deep)} of the {len(points)} points; the "
                  "set's dimension observed there: "
                  + ", ".join(f"{d} at {list(dims.values()).count(d)}"
@@ -461,7 +619,7 @@ def rank_drop_report(system: System, starts: int = SINGULAR_STARTS,
                  + f" (expected {expected}"
                  + ("" if above else ": no component of higher dimension") + ")")
     if not above:  # a circle of multipliers at isolated configurations: still a curve
-        return lines, []
+        return lines, plain_warns
     k = max(above, key=lambda j: (dims[j], drops[j], -j))
     u, _, _ = np.linalg.svd(blocks[k])
     left = u[:, ranks[k]:]  # the multipliers' null space there
@@ -482,9 +640,7 @@ def rank_drop_report(system: System, starts: int = SINGULAR_STARTS,
         notes = [Note(f"equation {i + 1}: {system.equations[i].origin.where()}",
                       system.equations[i].origin.span) for i in involved]
         first = system.equations[involved[0]].origin.span if involved else system.wrt_span
-    q = [i for i in range(num.n) if i not in set(num.multipliers)]
-    at = ", ".join(f"{num.names[i]} = {points[k][i]:.4g}" for i in q[:8]) \
-        + (", ..." if len(q) > 8 else "")
+    at = _configuration_words(num, points[k])
     n_above = len(above)
     zs = ", ".join(num.names[c] for c in zcols[:6]) + (", ..." if len(zcols) > 6 else "")
     message = (
@@ -494,4 +650,82 @@ def rank_drop_report(system: System, starts: int = SINGULAR_STARTS,
         f"{'circle' if drops[k] == 2 else f'sphere of dimension {drops[k] - 1}'}, not one "
         f"pair +-xi, and the singularity set has a component of dimension {dims[k]}, above "
         f"the expected {expected}, which CUIK must cover with boxes (e.g. at {at})")
-    return lines, [warning(message, first, notes)]
+    return lines, [warning(message, first, notes)] + plain_warns
+
+
+def _configuration_words(num, x) -> str:
+    """The configuration variables of a point of the whole system, the first eight."""
+    q = [i for i in range(num.n) if i not in set(num.multipliers)]
+    return ", ".join(f"{num.names[i]} = {x[i]:.4g}" for i in q[:8]) \
+        + (", ..." if len(q) > 8 else "")
+
+
+def _causes(system: System) -> list:
+    """What in the system can make the singularity set larger than its count, for the
+    warning of _dimension_disagreement: z variables in no equation of Φ that has a
+    multiplier (their rank conditions are 0 = 0, and not written: one equation fewer each
+    than the count assumes), sections (one that holds on a whole piece of the set)."""
+    import sympy
+
+    rank = system.rank
+    used = set()
+    for _, row in rank.multipliers:
+        used |= system.equations[row].expr.free_symbols
+    free = [n for n in rank.z if sympy.Symbol(n) not in used]
+    causes = []
+    if free:
+        causes.append(
+            f"z variable{'s' if len(free) > 1 else ''} {', '.join(free)} "
+            f"appear{'' if len(free) > 1 else 's'} in no equation of Phi with a multiplier: "
+            f"{'their rank conditions are' if len(free) > 1 else 'its rank condition is'} "
+            f"0 = 0, not written: one equation fewer{' each' if len(free) > 1 else ''} "
+            "than the count assumes")
+    if any(e.kind == "section" for e in system.equations):
+        causes.append("a section that holds on a whole piece of the set follows it instead "
+                      "of cutting it")
+    return causes
+
+
+def _dimension_disagreement(system: System, num, points, observed, deep, expected: int,
+                            counted: int) -> tuple[list, list]:
+    """A line with the dimension observed at the singular points found, where it disagrees
+    with the expected one or the expected one was corrected (dependent sections); and a
+    warning, in plain words, where the set is larger than expected at points where dPhi_z
+    loses at most one rank (the points of larger drops have their own warning), or where
+    no point found has the expected dimension."""
+    from .errors import warning
+
+    above = [k for k, d in enumerate(observed) if d > expected and k not in deep]
+    below = bool(observed) and max(observed) < expected
+    lines: list = []
+    if not (above or below or expected != counted):
+        return lines, []
+    dims = sorted(set(observed))
+    seen = ", ".join(f"{d} at {observed.count(d)}" for d in dims)
+    note = (f"expected {expected}"
+            + (f", the dependent section equations counted once; {counted} counted with "
+               "each" if expected != counted else "")
+            + ("" if above or below else ": they agree"))
+    lines.append(f"  the set's dimension observed: {seen} of the {len(points)} points "
+                 f"({note})")
+    warns = []
+    what = (f"the singularity set should be empty (expected dimension {expected})"
+            if expected < 0 else f"the singularity set should have dimension {expected}")
+    if above:
+        top = max(observed[k] for k in above)
+        k = next(k for k in above if observed[k] == top)
+        shape = {0: "isolated points, ", 1: "a curve, ", 2: "a surface, "}.get(top, "")
+        warns.append(warning(
+            f"the expected and the observed dimensions disagree: {what}, but at "
+            f"{len(above)} of the {len(points)} points found it has dimension {top} "
+            f"({shape}e.g. at {_configuration_words(num, points[k])}): its equations are "
+            "dependent there in a way the count does not see (dPhi_z loses at most one "
+            "rank there" + "".join(f"; {c}" for c in _causes(system))
+            + "), so the set is larger than the count says", system.wrt_span))
+    if below:
+        warns.append(warning(
+            f"the expected and the observed dimensions disagree: {what}, but every one of "
+            f"the {len(points)} points found is on a piece of dimension {max(observed)} "
+            "only: these real points are where a larger (complex) set touches the reals, "
+            "or the random starts missed the set's generic points", system.wrt_span))
+    return lines, warns

@@ -7,7 +7,7 @@ review the diff and rewrite them with
 
 The project's own data files are in the repository: tests/reference/ (the
 report's systems), tests/cuik-solutions/ (the real solver's outputs on our
-systems), tests/urdf/, tests/twins/, tests/sol/. Files of the CuikSuite
+systems), tests/urdf/, tests/twins/, tests/sol/, tests/sections/. Files of the CuikSuite
 distribution (GPLv3: its example .cuik files, the corpus) stay outside: they
 are read from ../shared (MBSL_SHARED names another folder) or from a CuikSuite
 checkout named by MBSL_CUIKSUITE, and the tests that need them skip without

@@ -1026,11 +1026,23 @@ def test_warning_and_compilation_succeeds(source, expected, mbslc, in_tmp):
 
 @pytest.mark.parametrize("source, expected", WARNINGS[:2])
 def test_warning_through_check(source, expected, mbslc, in_tmp):
+    """check shows the compiler's warning, and then its own: the variable (the angle) in
+    no equation is free on the singularity set, a curve where the count expects points."""
     Path("m.mbs").write_text(source, encoding="utf-8")
     code, out, err = mbslc("check", "m.mbs")
     assert code == 0
-    assert "warnings: 1" in out
-    assert err == expected
+    assert "warnings: 2" in out
+    assert "  the set's dimension observed: 1 at 60 of the 60 points (expected 0)\n" in out
+    assert err.startswith(expected)
+    rest = err[len(expected):]
+    assert rest.count("warning:") == 1
+    assert "warning: the expected and the observed dimensions disagree: the singularity " \
+           "set should have dimension 0, but at 60 of the 60 points found it has dimension " \
+           "1 (a curve, e.g. at x = " in rest
+    if "w in [0, 1]" in source:  # the cause, where check can name it
+        assert "z variable w appears in no equation of Phi with a multiplier: its rank " \
+               "condition is 0 = 0, not written: one equation fewer than the count " \
+               "assumes" in rest
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.mbs")))
