@@ -202,3 +202,14 @@ def test_a_set_below_its_expected_dimension_is_said():
         "the expected and the observed dimensions disagree: the singularity set should have "
         "dimension 1, but every one of the 2 points found is on a piece of dimension 0 only")
     assert _dimension_disagreement(system, num, points, [1, 1], set(), 1, 1) == ([], [])
+
+
+def test_dependent_sections_from_the_command_line_are_named_there(mbslc, tmp_path):
+    path = _write(tmp_path, TWO_R_HEAD)
+    code, out, err = mbslc("check", path, "--section", "cos(j1) = sqrt(3)/2, sin(j1) = 1/2")
+    assert code == 0
+    assert "  section equations: rank 1 < ns = 2 on C (1 dependent; expected dimension 0, " \
+           "not -1)\n" in out
+    assert err.startswith("--section 1:1:1: warning: the section equations are dependent: ")
+    assert "section cos(j1) = sqrt(3)/2 and section sin(j1) = 1/2 (--section 1), with " \
+           "equation 3: circle of angle j1: c_j1^2 + s_j1^2 = 1 (line 5);" in err
