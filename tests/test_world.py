@@ -284,6 +284,30 @@ def test_universal_example_with_ranges_checks(mbslc):
     assert "(no redundant equation)" in out and "mobility (numerical): 2" in out, out
 
 
+#: Corpus files (in a CuikSuite checkout only) whose universal joints' axes, computed in
+#: the bodies' frames, are perpendicular only up to rounding (a dot product of 3e-17 and
+#: 3e-16 as written): refused until the import wrote them exactly perpendicular.
+ROUNDED_UNIVERSALS = ["DeltaManipulator/Delta_dynamics.world", "RobotHand/wafr_no_limits.world"]
+
+
+@pytest.mark.parametrize("example", ROUNDED_UNIVERSALS)
+def test_universal_axes_rounded_in_the_corpus_are_snapped(example, mbslc):
+    from fractions import Fraction
+    folder, stem = example.split("/")
+    path = cuiksuite(f"cuik-world/{folder}__{stem}", example)
+    imported = import_text(read_source(str(path)), str(path))
+    lines = [l for l in imported.text.splitlines() if l.startswith("universal ")]
+    assert lines
+    for line in lines:
+        m = re.search(r" axes \(([^()]*)\), \(([^()]*)\)", line)
+        a0, a1 = ([Fraction(x) for x in g.split(",")] for g in m.groups())
+        assert sum(x * y for x, y in zip(a0, a1)) == 0, line
+    assert any("perpendicular only up to rounding" in n.message for n in imported.notes)
+    code, out, err = mbslc("check", str(path))
+    assert code == 0, err
+    assert "mobility (numerical):" in out
+
+
 @pytest.mark.parametrize("name", ACCEPTED)
 def test_cuiksuite_equations_hold_at_our_configurations(name):
     imported, system = ours(name)

@@ -678,6 +678,10 @@ class _Parser:
                              "angles needs both a cos and a sin relation (dependent rows)", kw)
         name = None
         if kind in ("sph_sph", "sph_prs_sph"):
+            if self.is_op(":"):
+                # readworld.y: sph_sph_joint: _SPH_SPH _IDENTIFIER ':' ... (a syntax error)
+                raise self.error(f"a {kind} joint needs a name, '{kind} NAME: ...' (CuikSuite's "
+                                 "reader refuses it unnamed too: its grammar wants the name)")
             name = self.ident(f"the name of the {kind} joint")
         self.expect_op(":", f"after '{kind}'")
         j = Joint(kind, kw, kw, (), [], name=name.text if name else None)
@@ -1171,6 +1175,7 @@ class _Writer:
             return body_of[j.links[1][0]] in seen
 
         limits = []
+        snapped = []  # universal joints whose axes were made exactly perpendicular
         for j in kin:
             name = joint_names[id(j)]
             (a, ta), (b, tb) = j.links
@@ -1238,7 +1243,10 @@ class _Writer:
                         "close: its axes are not perpendicular in the bodies' frames, and no "
                         "turn of the loop's joints makes them so (searched numerically)",
                         j.token)
-                self.emit(f"universal {name}: {ea} -- {eb} axes {vec(a0)}, {vec(a1)}", j.token,
+                t0, t1, off = self.perpendicular_axes(j, a0, a1)
+                if off:
+                    snapped.append((name, off, j.token))
+                self.emit(f"universal {name}: {ea} -- {eb} axes {t0}, {t1}", j.token,
                           desc, j.end)
                 if j.range is not None:
                     limits += self.universal_limits(j, name, a0, a1, a, b)
@@ -1271,6 +1279,13 @@ class _Writer:
             self.notes.append(_note("link geometry ignored: " + ", ".join(kinds)
                                     + " (drawing only; meshes are not read)",
                                     self.span(shapes_skipped[0][1])))
+        if snapped:
+            worst = max(off for _, off, _ in snapped)
+            self.notes.append(_note(
+                "the axes of universal joint" + ("s " if len(snapped) > 1 else " ")
+                + ", ".join(f"'{n}'" for n, _, _ in snapped) + " are perpendicular only up to "
+                f"rounding (cosine {worst:.1g}): the second axis written exactly "
+                "perpendicular to the first (within its rounding)", self.span(snapped[0][2])))
         for j in redundant:
             self.notes.append(_note("fix joint repeats what other fix joints say: ignored",
                                     self.span(j.token)))
@@ -1322,6 +1337,35 @@ class _Writer:
             what = f"a fix joint at the angle {num(value)}"
         self.w.notes.append((f"a range of one value holds this joint still: imported as {what}",
                              j.range_token))
+
+    def perpendicular_axes(self, j: Joint, a0, a1) -> tuple:
+        """A universal joint's axes as the text writes them, exactly perpendicular (MBSL
+        wants their dot product 0, exactly, of the numbers written), and the cosine
+        between the computed ones where it was not 0 (else 0). The axes in the bodies'
+        frames are computed from the file's numbers (its frames turned by C, an assembled
+        configuration): perpendicular up to the rounding of that arithmetic, cosines of
+        1e-16 or so. Within TOL (what the spanning tree and the assembly guarantee; beyond
+        it the joint is not a universal joint: a located error), the second axis is
+        written as a0 × w, w = a1 × a0 rounded to doubles: a finite decimal (products of
+        decimals), exactly perpendicular to a0 as written, within rounding of a1's
+        projection. MBSL normalises it."""
+        from fractions import Fraction
+        q0 = [Fraction(num(x)) for x in a0]
+        q1 = [Fraction(num(x)) for x in a1]
+        dot = sum(x * y for x, y in zip(q0, q1))
+        if dot == 0:
+            return vec(a0), vec(a1), 0.0
+        cosine = float(dot) / (_norm(a0) * _norm(a1))
+        if abs(cosine) > TOL:
+            (a, _), (b, _) = j.links
+            raise self.error(
+                f"universal joint between '{a}' and '{b}': its axes are not perpendicular in "
+                f"the bodies' frames (the cosine between them is {cosine:.3g}), and a "
+                "universal joint's are", j.token)
+        w = [Fraction(num(x)) for x in _cross(a1, a0)]
+        exact = [q0[1] * w[2] - q0[2] * w[1], q0[2] * w[0] - q0[0] * w[2],
+                 q0[0] * w[1] - q0[1] * w[0]]
+        return vec(a0), "(" + ", ".join(_decimal(x) for x in exact) + ")", abs(cosine)
 
     def _axes(self, j: Joint) -> tuple:
         """A revolute or universal joint's axes in its two bodies' frames."""
@@ -1622,6 +1666,30 @@ def _angle(axis, x, y) -> float:
     """The angle from x to y about axis (both perpendicular to it); round-off 0 is 0."""
     phi = math.atan2(_dot(axis, _cross(x, y)), _dot(x, y))
     return 0.0 if abs(phi) < 1e-15 else phi
+
+
+def _decimal(x) -> str:
+    """The exact text of a Fraction whose denominator divides a power of ten (a product
+    of finite decimals)."""
+    if x == 0:
+        return "0"
+    if x.denominator == 1:
+        return str(x.numerator)
+    k = 0
+    d = x.denominator
+    while d % 10 == 0 or d % 2 == 0 or d % 5 == 0:
+        if d % 10 == 0:
+            d //= 10
+        elif d % 2 == 0:
+            d //= 2
+        else:
+            d //= 5
+        k += 1
+    assert d == 1, x  # noqa: S101 - a product of decimals
+    n = abs(x.numerator) * 10 ** k // x.denominator
+    digits = str(n).rjust(k + 1, "0")
+    text = (digits[:-k] + "." + digits[-k:]).rstrip("0").rstrip(".")
+    return ("-" if x < 0 else "") + text
 
 
 def _vsub(p, q):

@@ -389,8 +389,12 @@ class ModelBuilder:
         if "axes" in seen:
             extra["axes"] = tuple(self.vector(v, "a universal joint's axis", unit=True)
                                   for v in seen["axes"].values)
-            d = sum(self.value(x) * self.value(y) for x, y in zip(*extra["axes"]))
-            if not is_zero_value(d):
+            # perpendicular as written: a decimal axis is normalised to 30 digits
+            # (unit_vector), and the normalised ones' dot product is that rounding
+            raw = [self.vector(v, "a universal joint's axis", unit=False)
+                   for v in seen["axes"].values]
+            if not is_zero_value(sum(self.value(x) * self.value(y) for x, y in zip(*raw))):
+                d = sum(self.value(x) * self.value(y) for x, y in zip(*extra["axes"]))
                 raise MbslError("the two axes of a universal joint must be perpendicular: "
                                 f"their dot product is {float(d):.6g}, not 0 (A1 is in the "
                                 "first body's frame, A2 in the second's, and the frames "
