@@ -744,7 +744,9 @@ def _run_draw(args, reporter: "_Reporter") -> int:
     n_b = sum(1 for b in scene.bodies if b != "ground")
     sys.stdout.write(f"{system.name}: drew {n_b} bod{'ies' if n_b != 1 else 'y'}, "
                      f"{len(scene.joints)} joint{'s' if len(scene.joints) != 1 else ''}, "
-                     f"{len(scene.points)} point{'s' if len(scene.points) != 1 else ''} at "
+                     f"{len(scene.points)} point{'s' if len(scene.points) != 1 else ''}"
+                     + (f", {len(scene.shapes)} shape{'s' if len(scene.shapes) != 1 else ''}"
+                        if scene.shapes else "") + " at "
                      f"{'the ' if args.at is None else ''}{which} (relative residual of Phi "
                      f"{residual:.1e}); wrote {output}\n")
     return 0

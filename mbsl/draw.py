@@ -20,7 +20,10 @@ for more; translucent, so a body folded over another one shows), the ground a
 hatched symbol at each fixed pivot (below it, above when its links hang
 down), revolute joints small circles, prismatic joints a slider box on a
 guide with their stroke, legs an actuator (cylinder and piston) labelled with
-their length, rods thin bars, named points dots with their names.
+their length, rods thin bars, named points dots with their names. Shapes a
+front end kept (``Mechanism.shapes``: a CuikSuite link's cylinders, spheres,
+boxes, lines; the drawing gives them in world coordinates) go under the bodies,
+in their body's colour, at their size.
 """
 
 from __future__ import annotations
@@ -55,17 +58,36 @@ class JointPic:
 
 
 @dataclass
+class ShapePic:
+    """A shape a front end kept (a CuikSuite link's cylinder, sphere, box or line), in world
+    coordinates: a cylinder's or a line's two points, a sphere's centre, a box's eight
+    corners (corner k has the k-th bit of its coordinate i set where it is at the second
+    corner's coordinate i)."""
+
+    kind: str
+    body: str
+    radius: Optional[float]
+    points: np.ndarray  # (n, dim)
+    label: str = ""
+
+
+@dataclass
 class Scene:
     """The drawn geometry at one configuration, in world coordinates."""
 
     bodies: dict  # body -> list of (label, point)
     joints: list  # JointPic
     points: list  # (name, body, point)
+    shapes: list = None  # ShapePic
 
     def all_points(self) -> np.ndarray:
         pts = [p for anchors in self.bodies.values() for _, p in anchors]
         pts += [j.a for j in self.joints] + [j.b for j in self.joints]
         pts += [p for _, _, p in self.points]
+        for s in self.shapes or ():
+            r = s.radius or 0.0
+            for p in s.points:  # a sphere's or a cylinder's extent, roughly
+                pts += [p - r, p + r]
         return np.array(pts, dtype=float).reshape(-1, self.dim)
 
     @property
@@ -132,6 +154,8 @@ class Geometry:
             self._joints.append((name, kind, pair(a), pair(b), direction,
                                  j.first.body, j.second.body))
         self._points = [(name, body, pair(p)) for name, body, p in drawing["points"]]
+        self._shapes = [(kind, body, radius, [pair(p) for p in pts], label)
+                        for kind, body, radius, pts, label in drawing.get("shapes", ())]
         free = set().union(*(e.free_symbols for e in exprs)) if exprs else set()
         # the configuration variables the picture depends on, in the system's order
         self.names = tuple(n for n in q if sympy.Symbol(n) in free)
@@ -160,7 +184,9 @@ class Geometry:
                 direction = direction / np.linalg.norm(direction)
             joints.append(JointPic(name, kind, pt(a), pt(b), direction, fb, sb))
         points = [(name, body, pt(p)) for name, body, p in self._points]
-        return Scene(bodies, joints, points)
+        shapes = [ShapePic(kind, body, radius, np.array([pt(p) for p in pts], dtype=float),
+                           label) for kind, body, radius, pts, label in self._shapes]
+        return Scene(bodies, joints, points, shapes)
 
 
 # ------------------------------------------------------ configurations
@@ -422,6 +448,7 @@ def draw_scene(ax, scene: Scene, u: float, labels: bool = True, joint_labels: bo
     palette = matplotlib.colormaps["tab10"].colors
     moving = [b for b in scene.bodies if b != "ground"]
     colour = {b: palette[k % len(palette)] for k, b in enumerate(moving)}
+    _draw_shapes(ax, scene, colour)
     # bodies: the hull of discs around the anchors
     for k, b in enumerate(moving):
         anchors = np.array([p for _, p in scene.bodies[b]], dtype=float).reshape(-1, 2)
@@ -567,6 +594,68 @@ def draw_scene(ax, scene: Scene, u: float, labels: bool = True, joint_labels: bo
                         zorder=6, path_effects=halo)
 
 
+#: the edges of a box, as pairs of its corners (numbered as ShapePic says)
+BOX_EDGES = [(a, a | 1 << i) for a in range(8) for i in range(3) if not a >> i & 1]
+
+
+def _draw_shapes(ax, scene: Scene, colour: dict) -> None:
+    """A front end's shapes on 2-D axes, under the bodies: a cylinder a bar of its radius
+    between its two points (a rounded one: the hull of its end discs), a sphere a disc,
+    a box the outline of its projection, a line a thin line; in its body's colour (the
+    ground's grey)."""
+    from matplotlib.patches import Circle, Polygon
+    for s in scene.shapes or ():
+        c = colour.get(s.body, "#999999")
+        fill, edge = _mix(c, 0.35), _dark(c)
+        pts = s.points[:, :2]
+        if s.kind == "cylinder":
+            ax.add_patch(Polygon(_rounded(pts, s.radius), closed=True, facecolor=fill,
+                                 alpha=0.5, edgecolor=edge, linewidth=0.8, zorder=0.7))
+        elif s.kind == "sphere":
+            ax.add_patch(Circle(pts[0], s.radius, facecolor=fill, alpha=0.5, edgecolor=edge,
+                                linewidth=0.8, zorder=0.7))
+        elif s.kind == "box":
+            hull = _hull(pts)
+            if len(hull) >= 3:
+                ax.add_patch(Polygon(hull, closed=True, facecolor=fill, alpha=0.35,
+                                     edgecolor=edge, linewidth=0.8, zorder=0.6))
+            else:
+                ax.plot(*hull.T, "-", color=edge, linewidth=0.8, zorder=0.6)
+        else:
+            ax.plot(*pts.T, "-", color=edge, linewidth=0.8, zorder=0.7)
+
+
+def _draw_shapes3d(ax, scene: Scene, colour: dict) -> None:
+    """A front end's shapes on 3-D axes: cylinders and spheres as surfaces of their radius,
+    boxes by their twelve edges, lines as lines."""
+    for s in scene.shapes or ():
+        c = colour.get(s.body, "#999999")
+        if s.kind == "cylinder":
+            a, b = s.points
+            d = b - a
+            if not np.linalg.norm(d) > 0:
+                continue
+            d = d / np.linalg.norm(d)
+            e1 = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 1.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(d, e1)
+            t = np.linspace(0, 2 * np.pi, 17)
+            ring = s.radius * (np.outer(np.cos(t), e1) + np.outer(np.sin(t), e2))
+            surf = np.stack([a + ring, b + ring])  # (2, 17, 3)
+            ax.plot_surface(*np.moveaxis(surf, 2, 0), color=_mix(c, 0.3), alpha=0.45,
+                            linewidth=0, shade=True)
+        elif s.kind == "sphere":
+            u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 17), np.linspace(0, np.pi, 9))
+            x = s.points[0][:, None, None] + s.radius * np.array(
+                [np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)])
+            ax.plot_surface(*x, color=_mix(c, 0.3), alpha=0.45, linewidth=0, shade=True)
+        elif s.kind == "box":
+            for i, k in BOX_EDGES:
+                ax.plot(*s.points[[i, k]].T, color=_dark(c), linewidth=0.8)
+        else:
+            ax.plot(*s.points.T, color=_dark(c), linewidth=0.8)
+
+
 def _label_segment(ax, a, b, text, font, halo, colour, centre):
     """A label beside the middle of the segment a-b, on the side of centre (inside the
     picture, where there is room)."""
@@ -608,6 +697,8 @@ def draw_scene3d(ax, scene: Scene, labels: bool = True, font: float = 8.0):
     import matplotlib
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
     palette = matplotlib.colormaps["tab10"].colors
+    _draw_shapes3d(ax, scene, {b: palette[k % len(palette)]
+                               for k, b in enumerate(scene.bodies) if b != "ground"})
     for k, (body, anchors) in enumerate(scene.bodies.items()):
         pts = np.array([p for _, p in anchors], dtype=float).reshape(-1, 3)
         if body == "ground":

@@ -155,7 +155,13 @@ def compile_world(text: str, file: str, options: Options = Options(),
         wanted |= set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", section))
     imported = world.import_text(text, file, wanted=wanted)
     try:
-        return _compile_imported(imported, world.relocate, file, options, on_import)
+        system = _compile_imported(imported, world.relocate, file, options, on_import)
+        if imported.shapes and system.mechanism is not None:
+            # the links' cylinders, spheres, boxes: for draw (the text has them as comments)
+            import dataclasses
+            system = system.replace(mechanism=dataclasses.replace(
+                system.mechanism, shapes=imported.shapes))
+        return system
     except MbslError as err:
         d = err.diagnostic
         if imported.plane is None or "in a planar mechanism" not in d.message:

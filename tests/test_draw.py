@@ -449,3 +449,118 @@ def test_spatial_revolute_axes_are_drawn_in_the_world():
                 "j5": wrist1[:, 1]}
     for name, axis in expected.items():
         assert np.allclose(_joint(scene, name).direction, axis, atol=1e-12), name
+
+
+# ------------------------------------------------ a CuikSuite .world file's link shapes
+SHAPES_WORLD = """
+[CONSTANTS]
+l := 2
+[LINKS]
+base: box (-0.5,-0.5,-0.2) (0.5,0.5,0)
+arm: cylinder 0.1 (0,0,0) (l,0,0)
+     sphere 0.2 (l,0,0)
+     body "arm.off"
+tip: cylinder 0.05 (0,0,0) (0,1,0)
+[JOINTS]
+revolute: base (0,0,0) (0,0,1) arm (0,0,0) (0,0,1)
+fix: arm tip Tx(l)
+"""
+
+
+def _world(tmp_path, text, name="shapes.world"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text).lstrip("\n"), encoding="utf-8")
+    return str(path)
+
+
+def _shape(scene, label):
+    return next(s for s in scene.shapes if s.label.startswith(label))
+
+
+def test_world_link_shapes_drawn_where_the_link_is(tmp_path):
+    """A planar .world (a revolute about z): the arm's cylinder from the pivot to
+    (2cos θ, 2sin θ), its sphere there, the cylinder of 'tip' (folded into the arm by
+    'fix', along the arm's y) from there on, the ground's box still; radii kept."""
+    from mbsl.driver import compile_file
+    system = compile_file(_world(tmp_path, SHAPES_WORLD))
+    geometry = Geometry(system)
+    theta = 0.7
+    scene = geometry.scene({"c_j1": np.cos(theta), "s_j1": np.sin(theta)})
+    assert len(scene.shapes) == 4
+    end = 2 * np.array([np.cos(theta), np.sin(theta)])
+    arm = _shape(scene, "cylinder of arm")
+    assert arm.radius == 0.1
+    assert np.allclose(arm.points, [[0, 0], end], atol=1e-12)
+    sphere = _shape(scene, "sphere of arm")
+    assert sphere.radius == 0.2 and np.allclose(sphere.points, [end], atol=1e-12)
+    tip = _shape(scene, "cylinder of tip")
+    assert np.allclose(tip.points, [end, end + [-np.sin(theta), np.cos(theta)]], atol=1e-12)
+    box = _shape(scene, "box of base")
+    assert sorted(map(tuple, np.round(box.points, 12))) == sorted(
+        [(x, y) for x in (-0.5, 0.5) for y in (-0.5, 0.5)] * 2)
+    # the picture's extent takes the sphere's radius in
+    assert scene.all_points()[:, 0].max() >= end[0] + 0.2 - 1e-12
+
+
+def test_world_link_shapes_in_space_follow_the_joints(tmp_path):
+    """A spatial .world (spherical joints; the arm's frame turned by C where a universal
+    joint's axes ask it): at the assembled configuration, the arm's cylinder ends and its
+    sphere's centre are where the joints put the arm's points, and a cylinder keeps its
+    length."""
+    from mbsl.driver import compile_file
+    system = compile_file(_world(tmp_path, """
+        [LINKS]
+        base
+        arm: cylinder 0.1 (0,0,0) (1,0,0)
+             sphere 0.2 (1,0,0)
+        tip: cylinder 0.05 (0,0,0) (1,0,0)
+        [JOINTS]
+        universal: base (0,0,0) (1,0,0) arm (0,0,0) (1,1,0)
+        spherical: arm (1,0,0) tip (0,0,0)
+        """))
+    config, _, _ = configuration(system)
+    scene = Geometry(system).scene(config)
+    j1, j2 = _joint(scene, "j1"), _joint(scene, "j2")
+    arm, tip = _shape(scene, "cylinder of arm"), _shape(scene, "cylinder of tip")
+    assert np.allclose(arm.points[0], j1.b, atol=1e-9)
+    assert np.allclose(arm.points[1], j2.a, atol=1e-9)
+    assert np.allclose(_shape(scene, "sphere of arm").points[0], j2.a, atol=1e-9)
+    assert np.allclose(tip.points[0], j2.b, atol=1e-9)
+    assert abs(np.linalg.norm(tip.points[1] - tip.points[0]) - 1) < 1e-9
+    assert abs(np.linalg.norm(arm.points[1] - arm.points[0]) - 1) < 1e-9
+    figure(scene, "shapes")  # draws in 3-D without error
+
+
+def test_cli_draw_world_shapes(mbslc, tmp_path):
+    """mbslc import keeps the shapes as comments; mbslc draw draws them (and says so)."""
+    path = _world(tmp_path, SHAPES_WORLD)
+    code, out, err = mbslc("import", path)
+    assert code == 0, err
+    assert "# line 5: link 'arm': cylinder radius 0.1 arm(0, 0) -- arm(2, 0)\n" in out
+    assert "# line 6: link 'arm': sphere radius 0.2 arm(2, 0)\n" in out
+    assert "# line 8: link 'tip': cylinder radius 0.05 arm(2, 0) -- arm(2, 1)\n" in out
+    assert "# line 4: link 'base': box corners ground(-0.5, -0.5), ground(0.5, 0.5)\n" in out
+    assert "mesh (drawing only; meshes are not read)" in err
+    picture = tmp_path / "s.svg"
+    code, out, err = mbslc("draw", path, "-o", str(picture))
+    assert code == 0, err
+    assert "drew 1 body, 1 joint, 0 points, 4 shapes at" in out
+    assert picture.read_bytes().startswith(b"<?xml")
+
+
+def test_world_shapes_of_a_linkage_in_the_x_z_plane(mbslc, tmp_path):
+    """Revolute axes along y: the plane is world x-z (MBSL's x, y), and a shape's points are
+    written and drawn in it: the cylinder to (0, 0, 1) ends at the plane's (0, 1)."""
+    from mbsl.driver import compile_file
+    path = _world(tmp_path, """
+        [LINKS]
+        base
+        arm: cylinder 0.1 (0,0,0) (0,0,1)
+        [JOINTS]
+        revolute: base (0,0,0) (0,1,0) arm (0,0,0) (0,1,0)
+        """)
+    code, out, err = mbslc("import", path)
+    assert code == 0, err
+    assert "# line 3: link 'arm': cylinder radius 0.1 arm(0, 0) -- arm(0, 1)\n" in out
+    scene = Geometry(compile_file(path)).scene({"c_j1": 1.0, "s_j1": 0.0})
+    assert np.allclose(_shape(scene, "cylinder of arm").points, [[0, 0], [0, 1]], atol=1e-12)

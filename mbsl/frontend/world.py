@@ -96,6 +96,9 @@ FUNCTIONS = {"SIN": math.sin, "COS": math.cos, "TAN": math.tan,
              "COT": lambda x: 1 / math.tan(x), "ASIN": math.asin, "ACOS": math.acos,
              "ATAN": math.atan, "EXP": math.exp, "SQRT": math.sqrt, "ABS": abs}
 TOL = 1e-9  # CuikSuite's ZERO-like tolerance for axes and orthogonality
+#: The link shapes the import keeps for drawing (the others, meshes among them, are ignored
+#: with a note).
+DRAWN = ("cylinder", "sphere", "box", "line")
 
 
 # ------------------------------------------------------------------ lexer
@@ -841,6 +844,9 @@ class Imported:
     ground: str = ""
     mbsl_names: dict = field(default_factory=dict)  # link -> MBSL body or point name
     plane: Optional["Plane"] = None  # a planar import: its plane (else spatial)
+    # the links' drawn geometry, for Mechanism.shapes: (kind, body, radius, points in the
+    # body's frame, label); see _Writer.write_shapes
+    shapes: tuple = ()
 
 
 _AXES = {(0, 0, 1): "z", (0, 0, -1): "-z", (0, 1, 0): "y", (0, -1, 0): "-y", (1, 0, 0): "x",
@@ -1147,7 +1153,7 @@ class _Writer:
                 self.emit(f"body {bodies[l.name]}", l.token,
                           "" if _is_identity(c) else f"C = {_mat(c)}")
             for kind, t, *_ in l.shapes:
-                if kind not in ("sphere", "cylinder"):
+                if kind not in DRAWN:
                     shapes_skipped.append((kind, t))
         for l in w.links:
             if root(l.name) != l.name or l.name == ground:
@@ -1159,6 +1165,8 @@ class _Writer:
                 self.emit(f"point {link_names[l.name]} = {body_of[l.name]}{self.vec(p)}", l.token,
                           f"link '{l.name}' fixed to {body_of[l.name]} (line {fix.token.line}):"
                           " its origin")
+        shapes = self.write_shapes(body_of)
+
         def on_loop(j):
             """Whether j's bodies are joined without it (j lies on a loop)."""
             seen, todo = {body_of[j.links[0][0]]}, [body_of[j.links[0][0]]]
@@ -1301,7 +1309,40 @@ class _Writer:
                         robot_span, {l.name: (body_of[l.name], m_of(l.name),
                                               self.local(l.name, [0.0, 0.0, 0.0]))
                                      for l in w.links},
-                        ground, link_names, plane)
+                        ground, link_names, plane, shapes)
+
+    def write_shapes(self, body_of: dict) -> tuple:
+        """The links' cylinders, spheres, boxes and lines, as comments of the text (MBSL has
+        no shapes) and as the drawing's shapes (Imported.shapes): (kind, body, radius,
+        points in the body's frame as the text writes them, label). A cylinder or a line
+        is its two points, a sphere its centre, a box its eight corners (the box is along
+        its link's axes: turned in the body's frame where C is not the identity)."""
+        out = []
+        for l in self.w.links:
+            for kind, t, radius, p, q in l.shapes:
+                if kind not in DRAWN:
+                    continue
+                if kind == "box":
+                    corners = [[(p, q)[(k >> i) & 1][i] for i in range(3)] for k in range(8)]
+                else:
+                    corners = [p] if q is None else [p, q]
+                local = [tuple(self.plane.project(self.local(l.name, c)) if self.plane
+                               else self.local(l.name, c)) for c in corners]
+                body = body_of[l.name]
+                where = (" -- " if kind != "box" else ", ").join(
+                    f"{body}{vec(c)}" for c in (local if kind != "box" else
+                                                     [local[0], local[7]]))
+                if kind == "box":
+                    where = f"corners {where}"
+                size = f" radius {num(radius)}" if radius is not None else ""
+                if not out:
+                    self.emit("# The links' geometry, for drawing: MBSL has no shapes, so "
+                              "they are comments here;")
+                    self.emit(f"# 'mbslc draw {os.path.basename(self.file)}' draws them.")
+                self.emit("", t, f"link '{l.name}': {kind}{size} {where}")
+                out.append((kind, body, radius, tuple(local),
+                            f"{kind} of {l.name} (line {t.line})"))
+        return tuple(out)
 
     def hold_still(self, j: Joint) -> None:
         """A joint whose range is one value is held still (CuikSuite's cosine of the angle

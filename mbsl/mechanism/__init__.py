@@ -41,12 +41,25 @@ class Mechanism:
     # mechanism implies them identically (joint name, why), in the order found: the
     # Grübler–Kutzbach count removes them, the configuration space does not
     implied: tuple = ()
+    # locate(body, coords): the world coordinates (expressions in the system's variables) of
+    # a point given in a body's frame; the lowering's, None where there is none
+    locate: object = None
+    # shapes a front end keeps for pictures (the links of a CuikSuite .world file): (kind,
+    # body, radius or None, points in the body's frame, label), kind "cylinder" (its two
+    # points), "sphere" (its centre), "box" (its eight corners) or "line" (two points). The
+    # drawing gives them in world coordinates, as "shapes": (kind, body, radius, points,
+    # label)
+    shapes: tuple = ()
 
     @property
     def drawing(self) -> dict:
         made = self.__dict__.get("_drawing")
         if made is None:
             made = self.make_drawing() if callable(self.make_drawing) else self.make_drawing
+            if self.shapes and self.locate is not None:
+                made = dict(made, shapes=[
+                    (kind, body, radius, [self.locate(body, p) for p in points], label)
+                    for kind, body, radius, points, label in self.shapes])
             object.__setattr__(self, "_drawing", made)
         return made
 

@@ -233,6 +233,12 @@ class Lowering:
     def world(self, anchor) -> Position:
         return self.origin_of[anchor.body].plus(self.rotating(anchor.body), anchor.coords)
 
+    def locate(self, body: str, coords) -> tuple:
+        """World coordinates of a point given in a body's frame (numbers), for pictures."""
+        return self.coords(self.origin_of[body].plus(
+            self.rotating(body), tuple(sympy.Float(c, 17) if not isinstance(c, sympy.Basic)
+                                       else c for c in coords)))
+
     def coords(self, pos: Position) -> tuple:
         # Each position's sum is built once from its terms: adding the terms one at a time
         # re-sorts the growing SymPy sum at every step, cubic in the length of a chain

@@ -358,7 +358,7 @@ class _Lowerer:
             self.add_variable(v)
         self.mech_equations = list(low.equations)
         self.mechanism = Mechanism(model, dict(low.quantities), low.class_angle_names(),
-                                   low.drawing, tuple(low.implied))
+                                   low.drawing, tuple(low.implied), low.locate)
         used = set()
         for st in self.program.statements:
             if isinstance(st, (S.EqStmt, S.LimitStmt, S.SectionItem)):
