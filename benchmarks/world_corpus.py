@@ -30,6 +30,7 @@ CONSTRUCTS = [
     ("mesh vertex as a point", "vertex number"), ("a loop that cannot close", "closes a loop"),
     ("a range of one value", "is one value"), ("not connected", "connected to nothing"),
     ("parameter()", "parameter("), ("bound needed", "bound "),
+    ("an unnamed sph_sph (CuikSuite's reader refuses it too)", "joint needs a name"),
 ]
 
 

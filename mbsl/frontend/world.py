@@ -37,6 +37,8 @@ GenerateJointRangeEquations): each link L has a frame, a rotation R_L.
 - ``sph_sph NAME: A p0 B p2 length L``: a bar of length L (MBSL ``rod``).
 - ``sph_prs_sph NAME: A p0 B p2 range [lo, hi]``: a leg whose length is in
   [lo, hi] (MBSL ``leg`` and ``limit``).
+- A link's cylinders, spheres, boxes and lines are drawing only: comments of the
+  text, and Imported.shapes, which draw shows (meshes are not read).
 
 MBSL wants bodies whose frames coincide when a revolute or universal joint's
 angles are zero, its axis the same vector in both bodies' frames (R₁ᵀR₂ =
