@@ -37,6 +37,8 @@ GenerateJointRangeEquations): each link L has a frame, a rotation R_L.
 - ``sph_sph NAME: A p0 B p2 length L``: a bar of length L (MBSL ``rod``).
 - ``sph_prs_sph NAME: A p0 B p2 range [lo, hi]``: a leg whose length is in
   [lo, hi] (MBSL ``leg`` and ``limit``).
+- A link's cylinders, spheres, boxes and lines are drawing only: comments of the
+  text, and Imported.shapes, which draw shows (meshes are not read).
 
 MBSL wants bodies whose frames coincide when a revolute or universal joint's
 angles are zero, its axis the same vector in both bodies' frames (R₁ᵀR₂ =
@@ -96,6 +98,9 @@ FUNCTIONS = {"SIN": math.sin, "COS": math.cos, "TAN": math.tan,
              "COT": lambda x: 1 / math.tan(x), "ASIN": math.asin, "ACOS": math.acos,
              "ATAN": math.atan, "EXP": math.exp, "SQRT": math.sqrt, "ABS": abs}
 TOL = 1e-9  # CuikSuite's ZERO-like tolerance for axes and orthogonality
+#: The link shapes the import keeps for drawing (the others, meshes among them, are ignored
+#: with a note).
+DRAWN = ("cylinder", "sphere", "box", "line")
 
 
 # ------------------------------------------------------------------ lexer
@@ -678,6 +683,10 @@ class _Parser:
                              "angles needs both a cos and a sin relation (dependent rows)", kw)
         name = None
         if kind in ("sph_sph", "sph_prs_sph"):
+            if self.is_op(":"):
+                # readworld.y: sph_sph_joint: _SPH_SPH _IDENTIFIER ':' ... (a syntax error)
+                raise self.error(f"a {kind} joint needs a name, '{kind} NAME: ...' (CuikSuite's "
+                                 "reader refuses it unnamed too: its grammar wants the name)")
             name = self.ident(f"the name of the {kind} joint")
         self.expect_op(":", f"after '{kind}'")
         j = Joint(kind, kw, kw, (), [], name=name.text if name else None)
@@ -837,6 +846,9 @@ class Imported:
     ground: str = ""
     mbsl_names: dict = field(default_factory=dict)  # link -> MBSL body or point name
     plane: Optional["Plane"] = None  # a planar import: its plane (else spatial)
+    # the links' drawn geometry, for Mechanism.shapes: (kind, body, radius, points in the
+    # body's frame, label); see _Writer.write_shapes
+    shapes: tuple = ()
 
 
 _AXES = {(0, 0, 1): "z", (0, 0, -1): "-z", (0, 1, 0): "y", (0, -1, 0): "-y", (1, 0, 0): "x",
@@ -1143,7 +1155,7 @@ class _Writer:
                 self.emit(f"body {bodies[l.name]}", l.token,
                           "" if _is_identity(c) else f"C = {_mat(c)}")
             for kind, t, *_ in l.shapes:
-                if kind not in ("sphere", "cylinder"):
+                if kind not in DRAWN:
                     shapes_skipped.append((kind, t))
         for l in w.links:
             if root(l.name) != l.name or l.name == ground:
@@ -1155,6 +1167,8 @@ class _Writer:
                 self.emit(f"point {link_names[l.name]} = {body_of[l.name]}{self.vec(p)}", l.token,
                           f"link '{l.name}' fixed to {body_of[l.name]} (line {fix.token.line}):"
                           " its origin")
+        shapes = self.write_shapes(body_of)
+
         def on_loop(j):
             """Whether j's bodies are joined without it (j lies on a loop)."""
             seen, todo = {body_of[j.links[0][0]]}, [body_of[j.links[0][0]]]
@@ -1171,6 +1185,7 @@ class _Writer:
             return body_of[j.links[1][0]] in seen
 
         limits = []
+        snapped = []  # universal joints whose axes were made exactly perpendicular
         for j in kin:
             name = joint_names[id(j)]
             (a, ta), (b, tb) = j.links
@@ -1238,7 +1253,10 @@ class _Writer:
                         "close: its axes are not perpendicular in the bodies' frames, and no "
                         "turn of the loop's joints makes them so (searched numerically)",
                         j.token)
-                self.emit(f"universal {name}: {ea} -- {eb} axes {vec(a0)}, {vec(a1)}", j.token,
+                t0, t1, off = self.perpendicular_axes(j, a0, a1)
+                if off:
+                    snapped.append((name, off, j.token))
+                self.emit(f"universal {name}: {ea} -- {eb} axes {t0}, {t1}", j.token,
                           desc, j.end)
                 if j.range is not None:
                     limits += self.universal_limits(j, name, a0, a1, a, b)
@@ -1271,6 +1289,13 @@ class _Writer:
             self.notes.append(_note("link geometry ignored: " + ", ".join(kinds)
                                     + " (drawing only; meshes are not read)",
                                     self.span(shapes_skipped[0][1])))
+        if snapped:
+            worst = max(off for _, off, _ in snapped)
+            self.notes.append(_note(
+                "the axes of universal joint" + ("s " if len(snapped) > 1 else " ")
+                + ", ".join(f"'{n}'" for n, _, _ in snapped) + " are perpendicular only up to "
+                f"rounding (cosine {worst:.1g}): the second axis written exactly "
+                "perpendicular to the first (within its rounding)", self.span(snapped[0][2])))
         for j in redundant:
             self.notes.append(_note("fix joint repeats what other fix joints say: ignored",
                                     self.span(j.token)))
@@ -1286,7 +1311,40 @@ class _Writer:
                         robot_span, {l.name: (body_of[l.name], m_of(l.name),
                                               self.local(l.name, [0.0, 0.0, 0.0]))
                                      for l in w.links},
-                        ground, link_names, plane)
+                        ground, link_names, plane, shapes)
+
+    def write_shapes(self, body_of: dict) -> tuple:
+        """The links' cylinders, spheres, boxes and lines, as comments of the text (MBSL has
+        no shapes) and as the drawing's shapes (Imported.shapes): (kind, body, radius,
+        points in the body's frame as the text writes them, label). A cylinder or a line
+        is its two points, a sphere its centre, a box its eight corners (the box is along
+        its link's axes: turned in the body's frame where C is not the identity)."""
+        out = []
+        for l in self.w.links:
+            for kind, t, radius, p, q in l.shapes:
+                if kind not in DRAWN:
+                    continue
+                if kind == "box":
+                    corners = [[(p, q)[(k >> i) & 1][i] for i in range(3)] for k in range(8)]
+                else:
+                    corners = [p] if q is None else [p, q]
+                local = [tuple(self.plane.project(self.local(l.name, c)) if self.plane
+                               else self.local(l.name, c)) for c in corners]
+                body = body_of[l.name]
+                where = (" -- " if kind != "box" else ", ").join(
+                    f"{body}{vec(c)}" for c in (local if kind != "box" else
+                                                     [local[0], local[7]]))
+                if kind == "box":
+                    where = f"corners {where}"
+                size = f" radius {num(radius)}" if radius is not None else ""
+                if not out:
+                    self.emit("# The links' geometry, for drawing: MBSL has no shapes, so "
+                              "they are comments here;")
+                    self.emit(f"# 'mbslc draw {os.path.basename(self.file)}' draws them.")
+                self.emit("", t, f"link '{l.name}': {kind}{size} {where}")
+                out.append((kind, body, radius, tuple(local),
+                            f"{kind} of {l.name} (line {t.line})"))
+        return tuple(out)
 
     def hold_still(self, j: Joint) -> None:
         """A joint whose range is one value is held still (CuikSuite's cosine of the angle
@@ -1322,6 +1380,35 @@ class _Writer:
             what = f"a fix joint at the angle {num(value)}"
         self.w.notes.append((f"a range of one value holds this joint still: imported as {what}",
                              j.range_token))
+
+    def perpendicular_axes(self, j: Joint, a0, a1) -> tuple:
+        """A universal joint's axes as the text writes them, exactly perpendicular (MBSL
+        wants their dot product 0, exactly, of the numbers written), and the cosine
+        between the computed ones where it was not 0 (else 0). The axes in the bodies'
+        frames are computed from the file's numbers (its frames turned by C, an assembled
+        configuration): perpendicular up to the rounding of that arithmetic, cosines of
+        1e-16 or so. Within TOL (what the spanning tree and the assembly guarantee; beyond
+        it the joint is not a universal joint: a located error), the second axis is
+        written as a0 × w, w = a1 × a0 rounded to doubles: a finite decimal (products of
+        decimals), exactly perpendicular to a0 as written, within rounding of a1's
+        projection. MBSL normalises it."""
+        from fractions import Fraction
+        q0 = [Fraction(num(x)) for x in a0]
+        q1 = [Fraction(num(x)) for x in a1]
+        dot = sum(x * y for x, y in zip(q0, q1))
+        if dot == 0:
+            return vec(a0), vec(a1), 0.0
+        cosine = float(dot) / (_norm(a0) * _norm(a1))
+        if abs(cosine) > TOL:
+            (a, _), (b, _) = j.links
+            raise self.error(
+                f"universal joint between '{a}' and '{b}': its axes are not perpendicular in "
+                f"the bodies' frames (the cosine between them is {cosine:.3g}), and a "
+                "universal joint's are", j.token)
+        w = [Fraction(num(x)) for x in _cross(a1, a0)]
+        exact = [q0[1] * w[2] - q0[2] * w[1], q0[2] * w[0] - q0[0] * w[2],
+                 q0[0] * w[1] - q0[1] * w[0]]
+        return vec(a0), "(" + ", ".join(_decimal(x) for x in exact) + ")", abs(cosine)
 
     def _axes(self, j: Joint) -> tuple:
         """A revolute or universal joint's axes in its two bodies' frames."""
@@ -1622,6 +1709,30 @@ def _angle(axis, x, y) -> float:
     """The angle from x to y about axis (both perpendicular to it); round-off 0 is 0."""
     phi = math.atan2(_dot(axis, _cross(x, y)), _dot(x, y))
     return 0.0 if abs(phi) < 1e-15 else phi
+
+
+def _decimal(x) -> str:
+    """The exact text of a Fraction whose denominator divides a power of ten (a product
+    of finite decimals)."""
+    if x == 0:
+        return "0"
+    if x.denominator == 1:
+        return str(x.numerator)
+    k = 0
+    d = x.denominator
+    while d % 10 == 0 or d % 2 == 0 or d % 5 == 0:
+        if d % 10 == 0:
+            d //= 10
+        elif d % 2 == 0:
+            d //= 2
+        else:
+            d //= 5
+        k += 1
+    assert d == 1, x  # noqa: S101 - a product of decimals
+    n = abs(x.numerator) * 10 ** k // x.denominator
+    digits = str(n).rjust(k + 1, "0")
+    text = (digits[:-k] + "." + digits[-k:]).rstrip("0").rstrip(".")
+    return ("-" if x < 0 else "") + text
 
 
 def _vsub(p, q):
