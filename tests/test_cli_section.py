@@ -156,8 +156,8 @@ def test_check_counts_the_flags_sections(mbslc, monkeypatch, tmp_path):
     monkeypatch.chdir(EXAMPLES)
     code, out, err = mbslc("check", "elbow_arm.mbs", "--section", "P.x = 0.5")
     assert code == 0, err
-    assert "(21 kinematic, 3 circle, 24 rank, 1 norm, 2 section)" in out
-    assert ("expected dimension: 0 (nu + ne' - ne - 1 - ns = 3 + 24 - 24 - 1 - 2, ns section "
+    assert "(3 kinematic, 3 circle, 6 rank, 1 norm, 2 section)" in out
+    assert ("expected dimension: 0 (nu + ne' - ne - 1 - ns = 3 + 6 - 6 - 1 - 2, ns section "
             "equations)") in out
     a, _, _ = _pair(tmp_path, EXAMPLES / "gough_stewart.mbs", [], strip=True)
     monkeypatch.chdir(a)
