@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import SOLUTIONS, cuiksuite
+from conftest import CUIKSUITE_VAR, SOLUTIONS, cuiksuite, cuiksuite_path
 from mbsl.driver import compile_text, read_source
 from mbsl.errors import MbslError
 from mbsl.frontend import cuik
@@ -294,7 +294,11 @@ ROUNDED_UNIVERSALS = ["DeltaManipulator/Delta_dynamics.world", "RobotHand/wafr_n
 def test_universal_axes_rounded_in_the_corpus_are_snapped(example, mbslc):
     from fractions import Fraction
     folder, stem = example.split("/")
-    path = cuiksuite(f"cuik-world/{folder}__{stem}", example)
+    # only in a CuikSuite checkout (not in ../shared, which CI has): skipped without one,
+    # in CI too; the snapping itself is tested on our own snippets in test_world_errors.py
+    path = cuiksuite_path(f"cuik-world/{folder}__{stem}", example)
+    if path is None:
+        pytest.skip(f"needs CuikSuite's examples/{example}: set {CUIKSUITE_VAR} to a checkout")
     imported = import_text(read_source(str(path)), str(path))
     lines = [l for l in imported.text.splitlines() if l.startswith("universal ")]
     assert lines
