@@ -194,7 +194,7 @@ def assembled(system: System, tries: int = 400, seed: int = 0) -> Optional[dict]
     Random starts in the ranges (fixed seed) projected by trace's bounded Newton; the
     first configuration strictly inside the ranges (no joint at its limit) is taken, else
     the first one found on a bound."""
-    from .trace import project
+    from .numeric import project
     check = PhiCheck(system)
     num = check.num
     if num.n == 0:

@@ -9,6 +9,10 @@ itself does not pay for numpy and scipy at start-up.
     num = NumericSystem.from_system(system)
     num.F(x)      # residuals of the equations, shape (m,)
     num.J(x)      # dense Jacobian, shape (m, n)
+    project(num, x0)   # the point of the solution set reached from x0, or None
+
+The projection (bounded Gauss-Newton, least_squares as fallback) lives here, not in
+trace, because both trace's seeds and assembled_configurations use it.
 """
 
 from __future__ import annotations
@@ -24,6 +28,9 @@ from .ir import System
 
 #: Equation kinds that belong to Φ (the rank pass appends "rank" and "norm").
 PHI_KINDS = ("kinematic", "circle", "limit_def", "limit_slack")
+
+RESIDUAL = 1e-10  # a point is on the solution set when max |F| is below this
+INSIDE = 1e-9  # tolerance on the ranges
 
 
 def _float(expr, what: str) -> float:
@@ -184,6 +191,78 @@ def _degree_in(term: sympy.Expr, variables: frozenset) -> int:
     return degree
 
 
+# ------------------------------------------- projection onto the solution set
+def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The minimum-norm solution of jac·dx = -f: by the normal equations
+    dx = -jacᵀ (jac jacᵀ)⁻¹ f (a 109×110 system: 0.26 ms, against 2.0 ms for the SVD of
+    lstsq), checked by its residual; where jac is rank-deficient or ill-conditioned (a
+    crossing of branches, a point of the boundary) the SVD's least-squares step."""
+    m, n = jac.shape
+    if m <= n:
+        try:
+            dx = -jac.T @ np.linalg.solve(jac @ jac.T, f)
+        except np.linalg.LinAlgError:
+            dx = None
+        if dx is not None and np.all(np.isfinite(dx)) and \
+                np.linalg.norm(jac @ dx + f) <= 1e-6 * (np.linalg.norm(f) + 1e-300):
+            return dx
+    return np.linalg.lstsq(jac, -f, rcond=None)[0]
+
+
+def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
+                  clip: bool = False) -> np.ndarray:
+    """Minimum-norm Newton steps (Gauss-Newton on an under-determined system); with clip,
+    each iterate is projected on the ranges (a bounded Gauss-Newton)."""
+    for _ in range(iterations):
+        f = num.F(x)
+        if np.max(np.abs(f), initial=0.0) < 1e-14:
+            break
+        dx = min_norm_step(num.J(x), f)
+        x = x + dx
+        if clip:
+            x = np.clip(x, num.lo, num.hi)
+        if not np.all(np.isfinite(x)):
+            break
+        if np.max(np.abs(dx)) < 1e-15:
+            break
+    return x
+
+
+def accept(num: NumericSystem, x: np.ndarray) -> Optional[np.ndarray]:
+    """x (clipped to the ranges) where it is finite, on the set and in the ranges; else None."""
+    if np.all(np.isfinite(x)) and num.residual(x) < RESIDUAL and num.inside(x, INSIDE):
+        return np.clip(x, num.lo, num.hi)
+    return None
+
+
+def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
+            tr_solver: str = "exact") -> Optional[np.ndarray]:
+    """The point of the solution set reached from x0, or None.
+
+    First a bounded Gauss-Newton (minimum-norm Newton steps, each iterate projected on
+    the ranges: cheap, under a millisecond); if it fails and fallback is set, scipy's
+    bounded least_squares (trust-region reflective, its subproblems by SVD, or by LSMR
+    for trace's seeds: 2 ms less per iteration on a 109x110 system, and as many seeds
+    reach the set), polished by Newton."""
+    with np.errstate(all="ignore"):
+        x = accept(num, newton_polish(num, np.clip(x0, num.lo, num.hi), 25, clip=True))
+        if x is not None or not fallback:
+            return x
+        from scipy.optimize import least_squares
+
+        lo, hi = num.lo, num.hi
+        wide = np.where(hi > lo, hi, lo + 1e-12)  # least_squares needs lo < hi
+        try:
+            sol = least_squares(num.F, np.clip(x0, lo, wide), jac=num.J, bounds=(lo, wide),
+                                method="trf", x_scale="jac", max_nfev=25, tr_solver=tr_solver)
+        except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+            return None
+        if not np.all(np.isfinite(sol.fun)) or np.max(np.abs(sol.fun), initial=0.0) > 1e-3:
+            return None
+        return accept(num, newton_polish(num, sol.x))
+
+
+
 def phi_indices(system: System) -> tuple[list[int], list[str]]:
     """The equations of Φ (the "=" ones of PHI_KINDS) and the configuration variables q."""
     phi = [i for i, e in enumerate(system.equations)
@@ -206,8 +285,6 @@ def assembled_configurations(system: System, count: int = 5, tries: int = 400,
     With circles, each start puts every angle's cosine and sine on its circle, and a
     cosine or sine at ±1 does not count as at a bound (the circle bounds it, not a
     limit: a parallelogram's coupler keeps cos = 1 on all of its motion)."""
-    from .trace import project
-
     phi, q = phi_indices(system)
     if not phi or not q:
         return None, []

@@ -388,7 +388,8 @@ def singular_points(num, starts: int = SINGULAR_STARTS, seed: int = 0) -> list:
     without continuation. Distinct up to the sign of ξ. Deterministic: a fixed seed."""
     import numpy as np
 
-    from .trace import _Stages, distinct, project
+    from .numeric import project
+    from .trace import _Stages, distinct
 
     rng = np.random.default_rng(seed)
     span = np.where(num.hi > num.lo, num.hi - num.lo, 0.0)

@@ -69,10 +69,9 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .numeric import NumericSystem, numeric_rank
+from .numeric import (INSIDE, RESIDUAL, NumericSystem, accept, min_norm_step,
+                      newton_polish, numeric_rank, project)
 
-RESIDUAL = 1e-10  # a point is on the solution set when max |F| is below this
-INSIDE = 1e-9  # tolerance on the ranges
 DUPLICATE = 1e-6  # distinct isolated points are farther apart than this
 
 
@@ -116,75 +115,6 @@ class TraceResult:
 
 
 # ----------------------------------------------------------------- seeds
-def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """The minimum-norm solution of jac·dx = -f: by the normal equations
-    dx = -jacᵀ (jac jacᵀ)⁻¹ f (a 109×110 system: 0.26 ms, against 2.0 ms for the SVD of
-    lstsq), checked by its residual; where jac is rank-deficient or ill-conditioned (a
-    crossing of branches, a point of the boundary) the SVD's least-squares step."""
-    m, n = jac.shape
-    if m <= n:
-        try:
-            dx = -jac.T @ np.linalg.solve(jac @ jac.T, f)
-        except np.linalg.LinAlgError:
-            dx = None
-        if dx is not None and np.all(np.isfinite(dx)) and \
-                np.linalg.norm(jac @ dx + f) <= 1e-6 * (np.linalg.norm(f) + 1e-300):
-            return dx
-    return np.linalg.lstsq(jac, -f, rcond=None)[0]
-
-
-def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
-                  clip: bool = False) -> np.ndarray:
-    """Minimum-norm Newton steps (Gauss-Newton on an under-determined system); with clip,
-    each iterate is projected on the ranges (a bounded Gauss-Newton)."""
-    for _ in range(iterations):
-        f = num.F(x)
-        if np.max(np.abs(f), initial=0.0) < 1e-14:
-            break
-        dx = min_norm_step(num.J(x), f)
-        x = x + dx
-        if clip:
-            x = np.clip(x, num.lo, num.hi)
-        if not np.all(np.isfinite(x)):
-            break
-        if np.max(np.abs(dx)) < 1e-15:
-            break
-    return x
-
-
-def _accept(num: NumericSystem, x: np.ndarray) -> Optional[np.ndarray]:
-    if np.all(np.isfinite(x)) and num.residual(x) < RESIDUAL and num.inside(x, INSIDE):
-        return np.clip(x, num.lo, num.hi)
-    return None
-
-
-def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
-            tr_solver: str = "exact") -> Optional[np.ndarray]:
-    """The point of the solution set reached from x0, or None.
-
-    First a bounded Gauss-Newton (minimum-norm Newton steps, each iterate projected on
-    the ranges: cheap, under a millisecond); if it fails and fallback is set, scipy's
-    bounded least_squares (trust-region reflective, its subproblems by SVD, or by LSMR
-    for trace's seeds: 2 ms less per iteration on a 109x110 system, and as many seeds
-    reach the set), polished by Newton."""
-    with np.errstate(all="ignore"):
-        x = _accept(num, newton_polish(num, np.clip(x0, num.lo, num.hi), 25, clip=True))
-        if x is not None or not fallback:
-            return x
-        from scipy.optimize import least_squares
-
-        lo, hi = num.lo, num.hi
-        wide = np.where(hi > lo, hi, lo + 1e-12)  # least_squares needs lo < hi
-        try:
-            sol = least_squares(num.F, np.clip(x0, lo, wide), jac=num.J, bounds=(lo, wide),
-                                method="trf", x_scale="jac", max_nfev=25, tr_solver=tr_solver)
-        except (ValueError, np.linalg.LinAlgError, FloatingPointError):
-            return None
-        if not np.all(np.isfinite(sol.fun)) or np.max(np.abs(sol.fun), initial=0.0) > 1e-3:
-            return None
-        return _accept(num, newton_polish(num, sol.x))
-
-
 class _Stages:
     """A seed in two stages, for a system with rank conditions: the configuration first,
     then the multipliers. Random multipliers are far from any solution, and Newton from a
@@ -233,7 +163,7 @@ class _Stages:
         if xi[0] < 0:  # ξ and -ξ solve the same system: ξ1 >= 0
             xi = -xi
         x[mult] = xi
-        return _accept(num, newton_polish(num, x, 25, clip=True))
+        return accept(num, newton_polish(num, x, 25, clip=True))
 
 
 def local_dimension(num: NumericSystem, x: np.ndarray) -> int:
@@ -563,7 +493,7 @@ def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> 
         d = np.cos(angle) * t + np.sin(angle) * v
         for sgn in (1.0, -1.0):
             with np.errstate(all="ignore"):
-                z = _accept(num, newton_polish(num, centre + sgn * 3 * h * d, 10))
+                z = accept(num, newton_polish(num, centre + sgn * 3 * h * d, 10))
             if z is not None:
                 out.append(z)
     return out
@@ -583,7 +513,7 @@ def end_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> lis
                        | (np.abs(x[mult] - num.hi[mult]) < 1e-6)):
         y = x.copy()
         y[mult] = -y[mult]
-        z = _accept(num, y)
+        z = accept(num, y)
         if z is not None:
             out.append(z)
     _, _, vt = np.linalg.svd(num.J(x), full_matrices=True)
@@ -595,7 +525,7 @@ def end_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> lis
     for angle in np.pi / 4 * np.array([1, 2, 3, 5, 6, 7]):  # not +-t: the curve itself
         d = np.cos(angle) * t + np.sin(angle) * v
         with np.errstate(all="ignore"):
-            z = _accept(num, newton_polish(num, x + 3 * h * d, 10))
+            z = accept(num, newton_polish(num, x + 3 * h * d, 10))
         if z is not None:
             out.append(z)
     return out
