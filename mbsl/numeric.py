@@ -65,11 +65,10 @@ class NumericSystem:
     lo: np.ndarray
     hi: np.ndarray
     equations: tuple[int, ...]  # indices of the equations (in System.equations) in F
-    _f: Callable
-    _j: Callable
+    _fj: Callable  # the residuals, then the non-zero Jacobian entries: one call, one cse
     inequalities: tuple = ()  # (function, relation) for "<=" / ">=" equations
     multipliers: tuple[int, ...] = ()  # indices (in names) of the multiplier variables
-    _rows: np.ndarray = None  # positions of the non-zero Jacobian entries _j returns
+    _rows: np.ndarray = None  # positions of the non-zero Jacobian entries _fj returns
     _cols: np.ndarray = None
 
     @classmethod
@@ -100,8 +99,10 @@ class NumericSystem:
         entries = [(r, c, sympy.diff(e, s)) for r, e in enumerate(exprs)
                    for c, s in enumerate(syms) if s in e.free_symbols]
         entries = [(r, c, d) for r, c, d in entries if d != 0]
-        f = sympy.lambdify(syms, list(exprs), modules="numpy", cse=True)
-        j = sympy.lambdify(syms, [d for _, _, d in entries], modules="numpy", cse=True)
+        # one function for both: the residual and the Jacobian share their subexpressions
+        # (Newton needs both at every point), and one call costs less than two
+        fj = sympy.lambdify(syms, list(exprs) + [d for _, _, d in entries], modules="numpy",
+                            cse=True)
         rows = np.array([r for r, _, _ in entries], dtype=int)
         cols = np.array([c for _, c, _ in entries], dtype=int)
         ineq = []
@@ -116,7 +117,7 @@ class NumericSystem:
         mult = tuple(k for k, n in enumerate(variables) if by_name[n].kind == "multiplier")
         if not mult and system.rank is None:  # it may hold rank conditions of its own
             mult = _normalized_multipliers(exprs, syms)
-        return cls(variables, lo, hi, equations, f, j, tuple(ineq), mult, rows, cols)
+        return cls(variables, lo, hi, equations, fj, tuple(ineq), mult, rows, cols)
 
     # ------------------------------------------------------------ evaluation
     @property
@@ -128,13 +129,32 @@ class NumericSystem:
         return len(self.equations)
 
     def F(self, x: np.ndarray) -> np.ndarray:
-        return np.array(self._f(*x.tolist()), dtype=float).reshape(-1)
+        return np.array(self._fj(*x.tolist())[:self.m], dtype=float).reshape(-1)
 
     def J(self, x: np.ndarray) -> np.ndarray:
-        out = np.zeros((self.m, self.n))
+        return self.FJ(x)[1]
+
+    def FJ(self, x: np.ndarray, extra: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """F(x) and J(x) from one evaluation; with extra, J has that many more rows, zero,
+        for the caller to fill (the corrector's [J; t] without a copy)."""
+        values = np.array(self._fj(*x.tolist()), dtype=float).reshape(-1)
+        out = np.zeros((self.m + extra, self.n))
         if len(self._rows):
-            out[self._rows, self._cols] = self._j(*x.tolist())
-        return out
+            out[self._rows, self._cols] = values[self.m:]
+        return values[:self.m], out
+
+    def FJ_many(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """FJ at each row of X: F (k, m) and J (k, m, n), from one call of the lambdified
+        function on the columns (numpy evaluates each expression for all rows at once)."""
+        k = len(X)
+        values = self._fj(*X.T)
+        table = np.empty((len(values), k))
+        for i, v in enumerate(values):  # constants come back as scalars
+            table[i] = v
+        jac = np.zeros((k, self.m, self.n))
+        if len(self._rows):
+            jac[:, self._rows, self._cols] = table[self.m:].T
+        return table[:self.m].T, jac
 
     def index(self, name: str) -> int:
         return self.names.index(name)
@@ -192,15 +212,36 @@ def _degree_in(term: sympy.Expr, variables: frozenset) -> int:
 
 
 # ------------------------------------------- projection onto the solution set
+_LAPACK = []
+
+
+def lapack():
+    """scipy.linalg.lapack, imported on first use (mbslc check does not need it)."""
+    if not _LAPACK:
+        from scipy.linalg import lapack as module
+        _LAPACK.append(module)
+    return _LAPACK[0]
+
+
+def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """np.linalg.solve for one square system by LAPACK's dgesv directly (the same routine,
+    without numpy's gufunc set-up: 13 against 30 microseconds at 25x25; a walk solves
+    several per step). LinAlgError where a is exactly singular, as numpy."""
+    _, _, x, info = lapack().dgesv(a, b)
+    if info != 0:
+        raise np.linalg.LinAlgError("singular matrix")
+    return x
+
+
 def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
     """The minimum-norm solution of jac·dx = -f: by the normal equations
     dx = -jacᵀ (jac jacᵀ)⁻¹ f (a 109×110 system: 0.26 ms, against 2.0 ms for the SVD of
     lstsq), checked by its residual; where jac is rank-deficient or ill-conditioned (a
     crossing of branches, a point of the boundary) the SVD's least-squares step."""
     m, n = jac.shape
-    if m <= n:
+    if 0 < m <= n:
         try:
-            dx = -jac.T @ np.linalg.solve(jac @ jac.T, f)
+            dx = -jac.T @ solve(jac @ jac.T, f)
         except np.linalg.LinAlgError:
             dx = None
         if dx is not None and np.all(np.isfinite(dx)) and \
@@ -214,10 +255,10 @@ def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
     """Minimum-norm Newton steps (Gauss-Newton on an under-determined system); with clip,
     each iterate is projected on the ranges (a bounded Gauss-Newton)."""
     for _ in range(iterations):
-        f = num.F(x)
+        f, jac = num.FJ(x)
         if np.max(np.abs(f), initial=0.0) < 1e-14:
             break
-        dx = min_norm_step(num.J(x), f)
+        dx = min_norm_step(jac, f)
         x = x + dx
         if clip:
             x = np.clip(x, num.lo, num.hi)
@@ -228,6 +269,57 @@ def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
     return x
 
 
+def newton_polish_many(num: NumericSystem, X: np.ndarray, iterations: int = 8,
+                       clip: bool = False) -> np.ndarray:
+    """newton_polish from each row of X, all rows at once (the same steps, rows stopping
+    as newton_polish stops them); for a few hundred starts it costs about what a few
+    cost one at a time."""
+    X = np.array(X, dtype=float)
+    if len(X) < 2 or not hasattr(num, "FJ_many"):
+        return np.array([newton_polish(num, x, iterations, clip) for x in X]).reshape(X.shape)
+    active = np.arange(len(X))
+    for _ in range(iterations):
+        if not len(active):
+            break
+        f, jac = num.FJ_many(X[active])
+        going = np.max(np.abs(f), axis=1, initial=0.0) >= 1e-14
+        active, f, jac = active[going], f[going], jac[going]
+        if not len(active):
+            break
+        dx = None
+        m, n = num.m, num.n
+        if 0 < m <= n:
+            try:
+                w = np.linalg.solve(jac @ jac.transpose(0, 2, 1), f[:, :, None])
+                dx = -(jac.transpose(0, 2, 1) @ w)[:, :, 0]
+            except np.linalg.LinAlgError:
+                dx = None
+        if dx is None:
+            dx = np.array([min_norm_step(j, v) for j, v in zip(jac, f)])
+        else:  # rows where the normal equations fail their check: min_norm_step's lstsq
+            bad = ~(np.all(np.isfinite(dx), axis=1) & (
+                np.linalg.norm((jac @ dx[:, :, None])[:, :, 0] + f, axis=1)
+                <= 1e-6 * (np.linalg.norm(f, axis=1) + 1e-300)))
+            for r in np.flatnonzero(bad):
+                dx[r] = np.linalg.lstsq(jac[r], -f[r], rcond=None)[0]
+        x = X[active] + dx
+        if clip:
+            x = np.clip(x, num.lo, num.hi)
+        X[active] = x
+        finite = np.all(np.isfinite(x), axis=1)
+        moving = np.max(np.abs(dx), axis=1) >= 1e-15
+        active = active[finite & moving]
+    return X
+
+
+def project_many(num: NumericSystem, X0: np.ndarray) -> list:
+    """project(num, x0, fallback=False) for each row of X0, the Newton steps of all rows at
+    once."""
+    with np.errstate(all="ignore"):
+        X = newton_polish_many(num, np.clip(X0, num.lo, num.hi), 25, clip=True)
+        return [accept(num, x) for x in X]
+
+
 def accept(num: NumericSystem, x: np.ndarray) -> Optional[np.ndarray]:
     """x (clipped to the ranges) where it is finite, on the set and in the ranges; else None."""
     if np.all(np.isfinite(x)) and num.residual(x) < RESIDUAL and num.inside(x, INSIDE):
@@ -236,18 +328,20 @@ def accept(num: NumericSystem, x: np.ndarray) -> Optional[np.ndarray]:
 
 
 def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
-            tr_solver: str = "exact") -> Optional[np.ndarray]:
+            tr_solver: str = "exact", newton: bool = True) -> Optional[np.ndarray]:
     """The point of the solution set reached from x0, or None.
 
     First a bounded Gauss-Newton (minimum-norm Newton steps, each iterate projected on
     the ranges: cheap, under a millisecond); if it fails and fallback is set, scipy's
     bounded least_squares (trust-region reflective, its subproblems by SVD, or by LSMR
     for trace's seeds: 2 ms less per iteration on a 109x110 system, and as many seeds
-    reach the set), polished by Newton."""
+    reach the set), polished by Newton. Without newton, the least_squares part alone (the
+    caller has tried Newton from x0)."""
     with np.errstate(all="ignore"):
-        x = accept(num, newton_polish(num, np.clip(x0, num.lo, num.hi), 25, clip=True))
-        if x is not None or not fallback:
-            return x
+        if newton:
+            x = accept(num, newton_polish(num, np.clip(x0, num.lo, num.hi), 25, clip=True))
+            if x is not None or not fallback:
+                return x
         from scipy.optimize import least_squares
 
         lo, hi = num.lo, num.hi

@@ -69,8 +69,9 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .numeric import (INSIDE, RESIDUAL, NumericSystem, accept, min_norm_step,
-                      newton_polish, numeric_rank, project)
+from .numeric import (INSIDE, RESIDUAL, NumericSystem, accept, lapack, min_norm_step,
+                      newton_polish, newton_polish_many, numeric_rank, project, project_many,
+                      solve)
 
 DUPLICATE = 1e-6  # distinct isolated points are farther apart than this
 
@@ -280,17 +281,26 @@ def tangent(J: np.ndarray, previous: Optional[np.ndarray]) -> np.ndarray:
     Fast path (J has n - 1 rows and a previous tangent): solve [J; previous] v = e_n.
     Otherwise, or if that system is ill-conditioned, from the SVD: previous projected on
     the numerical null space (which carries the walk straight through a crossing)."""
+    return _tangent_sign(J, previous)[0]
+
+
+def _tangent_sign(J: np.ndarray, previous: Optional[np.ndarray]) -> tuple[np.ndarray, float]:
+    """tangent(J, previous) and the sign of det [J; tangent] (_orientation), the sign from
+    the fast path's LU factors where it is taken: det [J; t] has the sign of
+    det [J; previous] there (v = [J; previous]⁻¹ e_n is the cofactor vector c of the last
+    row times 1 / (previous · c), and det [J; w] = w · c)."""
     n = J.shape[1]
     if previous is not None and J.shape[0] == n - 1:
         A = np.vstack([J, previous])
-        e = np.zeros(n)
-        e[-1] = 1.0
-        try:
-            v = np.linalg.solve(A, e)
-        except np.linalg.LinAlgError:
-            v = None
-        if v is not None and np.all(np.isfinite(v)) and np.linalg.norm(v) < 1e6:
-            return v / np.linalg.norm(v)
+        lu, piv, info = lapack().dgetrf(A)
+        if info == 0:
+            e = np.zeros(n)
+            e[-1] = 1.0
+            v = lapack().dgetrs(lu, piv, e)[0]
+            if np.all(np.isfinite(v)) and np.linalg.norm(v) < 1e6:
+                swaps = np.count_nonzero(piv != np.arange(n))
+                sign = float(np.prod(np.sign(np.diagonal(lu)))) * (-1.0) ** swaps
+                return v / np.linalg.norm(v), sign
     _, s, vt = np.linalg.svd(J, full_matrices=True)
     sv = np.zeros(n)
     sv[:len(s)] = s
@@ -307,21 +317,25 @@ def tangent(J: np.ndarray, previous: Optional[np.ndarray]) -> np.ndarray:
     t = t / np.linalg.norm(t)
     if previous is not None and t @ previous < 0:
         t = -t
-    return t
+    return t, _orientation(J, t)
 
 
-def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 10):
-    """Newton on F = 0, t.(y - y0) = 0 from the predicted point y0; None if it diverges."""
+def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 10,
+            jacobian: bool = False):
+    """Newton on F = 0, t.(y - y0) = 0 from the predicted point y0; None if it diverges.
+    With jacobian, (y, J(y)), J evaluated with F at the last iterate (the walk's tangent
+    needs it), or None."""
     y0 = y.copy()
+    m, n = num.m, num.n
     for _ in range(iterations):
-        f = num.F(y)
+        f, A = num.FJ(y, extra=1)  # A = [J(y); t]
         g = t @ (y - y0)
         if np.max(np.abs(f), initial=0.0) < 1e-12 and abs(g) < 1e-12:
-            return y
-        A = np.vstack([num.J(y), t])
+            return (y, A[:m]) if jacobian else y
+        A[m] = t
         rhs = -np.append(f, g)
         try:
-            dy = np.linalg.solve(A, rhs) if A.shape[0] == A.shape[1] else None
+            dy = solve(A, rhs) if m + 1 == n else None
         except np.linalg.LinAlgError:
             dy = None
         if dy is None or not np.all(np.isfinite(dy)):
@@ -329,7 +343,10 @@ def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 
         y = y + dy
         if not np.all(np.isfinite(y)):
             return None
-    return y if num.residual(y) < RESIDUAL else None
+    f, J = num.FJ(y)
+    if m and not np.max(np.abs(f)) < RESIDUAL:
+        return None
+    return (y, J) if jacobian else y
 
 
 class _Traced:
@@ -371,14 +388,14 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
     hits = 0
     sign = _orientation(num.J(x0), t0)
     for _ in range(max_steps):
-        y = correct(num, x + step * t, t)
+        corrected = correct(num, x + step * t, t, jacobian=True)
+        y, Jy = corrected if corrected is not None else (None, None)
         if y is not None and np.linalg.norm(y - x) > h:  # strongly curved: shorter step
             step *= 0.9 * h / np.linalg.norm(y - x)
             continue
         ok = y is not None
         if ok:
-            Jy = num.J(y)
-            t_new = tangent(Jy, t)
+            t_new, new_sign = _tangent_sign(Jy, t)
             ok = t_new @ t > 0.5  # no jump to another branch
         if not ok:
             step /= 2
@@ -414,7 +431,6 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
         else:
             hits = 0
         if crossings is not None:
-            new_sign = _orientation(Jy, t_new)
             if new_sign * sign < 0:
                 crossings.append((x, t))
             sign = new_sign or sign
@@ -488,15 +504,11 @@ def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> 
     if np.linalg.norm(v) < 1e-9:
         return []
     v = v / np.linalg.norm(v)
-    out = []
-    for angle in np.linspace(0, np.pi, 7)[1:-1]:
-        d = np.cos(angle) * t + np.sin(angle) * v
-        for sgn in (1.0, -1.0):
-            with np.errstate(all="ignore"):
-                z = accept(num, newton_polish(num, centre + sgn * 3 * h * d, 10))
-            if z is not None:
-                out.append(z)
-    return out
+    starts = [centre + sgn * 3 * h * (np.cos(angle) * t + np.sin(angle) * v)
+              for angle in np.linspace(0, np.pi, 7)[1:-1] for sgn in (1.0, -1.0)]
+    with np.errstate(all="ignore"):  # Newton from all of them at once
+        polished = newton_polish_many(num, np.array(starts), 10)
+    return [z for z in (accept(num, y) for y in polished) if z is not None]
 
 
 def end_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> list:
@@ -522,13 +534,11 @@ def end_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> lis
     if np.linalg.norm(v) < 1e-9:
         return out
     v = v / np.linalg.norm(v)
-    for angle in np.pi / 4 * np.array([1, 2, 3, 5, 6, 7]):  # not +-t: the curve itself
-        d = np.cos(angle) * t + np.sin(angle) * v
-        with np.errstate(all="ignore"):
-            z = accept(num, newton_polish(num, x + 3 * h * d, 10))
-        if z is not None:
-            out.append(z)
-    return out
+    starts = [x + 3 * h * (np.cos(angle) * t + np.sin(angle) * v)  # not +-t: the curve
+              for angle in np.pi / 4 * np.array([1, 2, 3, 5, 6, 7])]
+    with np.errstate(all="ignore"):  # Newton from all of them at once
+        polished = newton_polish_many(num, np.array(starts), 10)
+    return out + [z for z in (accept(num, y) for y in polished) if z is not None]
 
 
 # ----------------------------------------------------------------- faces
@@ -553,6 +563,11 @@ class _Section:
 
     def J(self, x: np.ndarray) -> np.ndarray:
         return np.vstack([self.num.J(x), self.a])
+
+    def FJ(self, x: np.ndarray, extra: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        f, jac = self.num.FJ(x, extra + 1)
+        jac[self.num.m] = self.a
+        return np.append(f, self.a @ x - self.b), jac
 
     def inside(self, x: np.ndarray, tol: float = 1e-9) -> bool:
         return self.num.inside(x, tol)
@@ -742,6 +757,10 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     plain = [0, 0]  # projections of the random point itself: tries, successes
     squares = [0, 0]  # of which by least_squares
 
+    # least_squares' subproblems: by SVD for a small system (0.1 ms at 25 variables, and
+    # fewer iterations), by LSMR for a large one (2 ms less per iteration at 109x110)
+    solver = "exact" if num.n <= 60 else "lsmr"
+
     def pays(record) -> bool:
         return record[0] < 40 or record[1] * 20 >= record[0]
 
@@ -777,8 +796,17 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
                 queue.extend(z for z in end_seeds(num, xe, te, step)
                              if not traced.near(z, step))
 
+    starts = num.lo + rng.random((n_seeds, num.n)) * span  # the stream of one at a time
+    projected: dict[int, Optional[np.ndarray]] = {}  # Newton from the start, 20 at once
+
+    def newton_from(i: int) -> Optional[np.ndarray]:
+        if i not in projected:
+            chunk = range(i, min(i + 20, n_seeds))
+            projected.update(zip(chunk, project_many(num, starts[chunk.start:chunk.stop])))
+        return projected.pop(i)
+
     for i in range(n_seeds):
-        x0 = num.lo + rng.random(num.n) * span
+        x0 = starts[i].copy()
         # Two ways from each random point. The projection of the point itself, as before
         # the two-stage seed (Newton, and least_squares while fewer than 10 of its seeds
         # have converged), its curves traced at once; where it fails, the two-stage seed
@@ -792,10 +820,10 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
         before = len(converged)
         if pays(plain):
             lsq = plain[1] + squares[1] < 10 and pays(squares)
-            y = project(num, x0, fallback=False)
+            y = newton_from(i)
             plain[0] += 1
             if y is None and lsq:
-                y = project(num, x0, fallback=True, tr_solver="lsmr")
+                y = project(num, x0, fallback=True, tr_solver=solver, newton=False)
                 squares[0] += 1
                 squares[1] += y is not None
             elif y is not None:
