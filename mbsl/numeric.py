@@ -29,6 +29,7 @@ from .ir import System
 #: Equation kinds that belong to Φ (the rank pass appends "rank" and "norm").
 PHI_KINDS = ("kinematic", "circle", "limit_def", "limit_slack")
 
+LARGE = 60  # variables: above, trace's walk reuses LU factors across steps (chord steps)
 RESIDUAL = 1e-10  # a point is on the solution set when max |F| is below this
 INSIDE = 1e-9  # tolerance on the ranges
 
@@ -57,6 +58,140 @@ def _floats(expr: sympy.Expr) -> sympy.Expr:
     return expr.replace(constant, value)
 
 
+class _Polynomials:
+    """Polynomial equations as arrays, evaluated by a few numpy operations whatever their
+    number (lambdified code runs one Python operation per term: 50 microseconds for the
+    185 equations of the 6-UPS, 100 with its Jacobian, against about 15 here).
+
+    Each distinct monomial is a row of variable indices, a power repeated, padded with
+    the index n of a constant 1: its value is the product of x extended by 1 over the row.
+    Residual i is the sum of its terms coefficient * monomial (np.bincount by equation);
+    the Jacobian's non-zero entries likewise from the terms' derivatives, exact (a power
+    e of v gives e * v^(e-1))."""
+
+    def __init__(self, n: int, m: int, terms: list):
+        # terms: per equation, [(coefficient, exponents {variable index: power})]
+        self.n, self.m = n, m
+        monomials: dict = {}
+
+        def monomial(powers: dict) -> int:
+            key = tuple(sorted(powers.items()))
+            return monomials.setdefault(key, len(monomials))
+
+        f_mon, f_coef, f_count = [], [], []
+        entry: dict = {}
+        j_terms: dict = {}
+        for r, eq in enumerate(terms):
+            f_count.append(len(eq))
+            for coef, powers in eq:
+                f_mon.append(monomial(powers))
+                f_coef.append(coef)
+                for v, e in powers.items():
+                    lower = dict(powers)
+                    if e == 1:
+                        del lower[v]
+                    else:
+                        lower[v] = e - 1
+                    j_terms.setdefault((r, v), []).append((coef * e, monomial(lower)))
+        self.rows = np.array([r for r, _ in sorted(j_terms)], dtype=int)
+        self.cols = np.array([c for _, c in sorted(j_terms)], dtype=int)
+        j_mon, j_coef, j_count = [], [], []
+        for key in sorted(j_terms):
+            j_count.append(len(j_terms[key]))
+            for coef, mon in j_terms[key]:
+                j_coef.append(coef)
+                j_mon.append(mon)
+        degree = max((sum(p for _, p in key) for key in monomials), default=0)
+        idx = np.full((len(monomials), max(degree, 1)), n, dtype=int)
+        for key, k in monomials.items():
+            flat = [v for v, p in key for _ in range(p)]
+            idx[k, :len(flat)] = flat
+        self.idx = idx
+        self.f_mon, self.f_coef = np.array(f_mon, dtype=int), np.array(f_coef, dtype=float)
+        self.j_mon, self.j_coef = np.array(j_mon, dtype=int), np.array(j_coef, dtype=float)
+
+        # every term, the residuals' then the Jacobian entries', in one gather and one sum
+        self.all_mon = np.concatenate([self.f_mon, self.j_mon])
+        self.all_coef = np.concatenate([self.f_coef, self.j_coef])
+        self.groups = m + len(j_count)
+        self.all_group = np.concatenate([np.repeat(np.arange(m), f_count),
+                                         m + np.repeat(np.arange(len(j_count)), j_count)])
+        self.columns = [idx[:, k].copy() for k in range(idx.shape[1])]
+        self.ext = np.ones(n + 1)
+
+    def values(self, x: np.ndarray, jacobian: bool = True):
+        """(F, the non-zero Jacobian entries or None) at x."""
+        ext = self.ext
+        ext[:self.n] = x
+        mons = ext[self.columns[0]]
+        for col in self.columns[1:]:
+            mons = mons * ext[col]
+        if not jacobian:
+            return np.bincount(self.all_group[:len(self.f_mon)],
+                               mons[self.f_mon] * self.f_coef, minlength=self.m), None
+        out = np.bincount(self.all_group, mons[self.all_mon] * self.all_coef,
+                          minlength=self.groups)
+        return out[:self.m], out[self.m:]
+
+    def values_many(self, X: np.ndarray):
+        """(F, the non-zero Jacobian entries) at each row of X, shapes (k, m) and (k, K)."""
+        ext = np.concatenate([X, np.ones((len(X), 1))], axis=1)
+        mons = ext[:, self.columns[0]]
+        for col in self.columns[1:]:
+            mons = mons * ext[:, col]
+        terms = mons[:, self.all_mon] * self.all_coef
+        out = np.zeros((len(X), self.groups))
+        for k in range(len(X)):  # bincount is one-dimensional; the rows are few
+            out[k] = np.bincount(self.all_group, terms[k], minlength=self.groups)
+        return out[:, :self.m], out[:, self.m:]
+
+
+def _polynomial_terms(exprs: list, syms: list) -> Optional[list]:
+    """Each expression as [(coefficient, {variable index: power})], or None where one is not
+    a polynomial in syms with numeric coefficients (lambdify evaluates those)."""
+    where = {s: k for k, s in enumerate(syms)}
+    out = []
+    for e in exprs:
+        terms: dict = {}
+        for attempt in (e, None):
+            if attempt is None:
+                attempt = sympy.expand(e)
+            ok = True
+            terms = {}
+            for term in sympy.Add.make_args(attempt):
+                coef, rest = term.as_coeff_Mul()
+                powers: dict = {}
+                for factor in sympy.Mul.make_args(rest):
+                    base, exp = factor.as_base_exp()
+                    if factor.is_number:
+                        coef = coef * factor
+                        continue
+                    if base not in where or not (exp.is_Integer and exp > 0):
+                        ok = False
+                        break
+                    powers[where[base]] = powers.get(where[base], 0) + int(exp)
+                if not ok:
+                    break
+                if not coef.is_number:
+                    ok = False
+                    break
+                key = tuple(sorted(powers.items()))
+                terms[key] = terms.get(key, 0) + coef
+            if ok:
+                break
+        if not ok:
+            return None
+        eq = []
+        for key, coef in terms.items():
+            value = float(sympy.N(coef, 30))
+            if not np.isfinite(value):
+                return None
+            if value != 0.0:
+                eq.append((value, dict(key)))
+        out.append(eq)
+    return out
+
+
 @dataclass
 class NumericSystem:
     """Residual and Jacobian of a set of equations over a set of variables."""
@@ -70,6 +205,8 @@ class NumericSystem:
     multipliers: tuple[int, ...] = ()  # indices (in names) of the multiplier variables
     _rows: np.ndarray = None  # positions of the non-zero Jacobian entries _fj returns
     _cols: np.ndarray = None
+    _f: Optional[Callable] = None  # the residuals alone, for a large system (see from_system)
+    _poly: Optional[_Polynomials] = None  # polynomial equations: evaluated without _fj
 
     @classmethod
     def from_system(cls, system: System, equations: Optional[Sequence[int]] = None,
@@ -94,17 +231,27 @@ class NumericSystem:
         if missing:
             raise MbslError("cannot evaluate the system numerically: unknown symbols "
                             + ", ".join(missing))
-        # the Jacobian is sparse: lambdify its non-zero entries only, scattered into a
-        # dense array at evaluation (building a nested-list matrix costs more than the math)
-        entries = [(r, c, sympy.diff(e, s)) for r, e in enumerate(exprs)
-                   for c, s in enumerate(syms) if s in e.free_symbols]
-        entries = [(r, c, d) for r, c, d in entries if d != 0]
-        # one function for both: the residual and the Jacobian share their subexpressions
-        # (Newton needs both at every point), and one call costs less than two
-        fj = sympy.lambdify(syms, list(exprs) + [d for _, _, d in entries], modules="numpy",
-                            cse=True)
-        rows = np.array([r for r, _, _ in entries], dtype=int)
-        cols = np.array([c for _, c, _ in entries], dtype=int)
+        terms = _polynomial_terms(exprs, syms)
+        poly = fj = f = None
+        if terms is not None:  # the usual case: the systems CUIK solves are polynomial
+            poly = _Polynomials(len(syms), len(exprs), terms)
+            rows, cols = poly.rows, poly.cols
+        else:
+            # the Jacobian is sparse: lambdify its non-zero entries only, scattered into a
+            # dense array at evaluation (a nested-list matrix costs more than the math)
+            entries = [(r, c, sympy.diff(e, s)) for r, e in enumerate(exprs)
+                       for c, s in enumerate(syms) if s in e.free_symbols]
+            entries = [(r, c, d) for r, c, d in entries if d != 0]
+            # one function for both: the residual and the Jacobian share their
+            # subexpressions (Newton needs both at every point); one call costs less
+            fj = sympy.lambdify(syms, list(exprs) + [d for _, _, d in entries],
+                                modules="numpy", cse=True)
+            # a large system's walk evaluates F alone several times per point (chord
+            # steps): there, F by itself costs half of F with J
+            f = sympy.lambdify(syms, list(exprs), modules="numpy", cse=True) \
+                if len(syms) > LARGE else None
+            rows = np.array([r for r, _, _ in entries], dtype=int)
+            cols = np.array([c for _, c, _ in entries], dtype=int)
         ineq = []
         for e in system.equations:
             if e.relation != "=":
@@ -117,7 +264,7 @@ class NumericSystem:
         mult = tuple(k for k, n in enumerate(variables) if by_name[n].kind == "multiplier")
         if not mult and system.rank is None:  # it may hold rank conditions of its own
             mult = _normalized_multipliers(exprs, syms)
-        return cls(variables, lo, hi, equations, fj, tuple(ineq), mult, rows, cols)
+        return cls(variables, lo, hi, equations, fj, tuple(ineq), mult, rows, cols, f, poly)
 
     # ------------------------------------------------------------ evaluation
     @property
@@ -129,6 +276,10 @@ class NumericSystem:
         return len(self.equations)
 
     def F(self, x: np.ndarray) -> np.ndarray:
+        if self._poly is not None:
+            return self._poly.values(np.asarray(x, dtype=float), jacobian=False)[0]
+        if self._f is not None:
+            return np.array(self._f(*x.tolist()), dtype=float).reshape(-1)
         return np.array(self._fj(*x.tolist())[:self.m], dtype=float).reshape(-1)
 
     def J(self, x: np.ndarray) -> np.ndarray:
@@ -137,8 +288,12 @@ class NumericSystem:
     def FJ(self, x: np.ndarray, extra: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """F(x) and J(x) from one evaluation; with extra, J has that many more rows, zero,
         for the caller to fill (the corrector's [J; t] without a copy)."""
-        values = np.array(self._fj(*x.tolist()), dtype=float).reshape(-1)
         out = np.zeros((self.m + extra, self.n))
+        if self._poly is not None:
+            f, entries = self._poly.values(np.asarray(x, dtype=float))
+            out[self._rows, self._cols] = entries
+            return f, out
+        values = np.array(self._fj(*x.tolist()), dtype=float).reshape(-1)
         if len(self._rows):
             out[self._rows, self._cols] = values[self.m:]
         return values[:self.m], out
@@ -147,6 +302,11 @@ class NumericSystem:
         """FJ at each row of X: F (k, m) and J (k, m, n), from one call of the lambdified
         function on the columns (numpy evaluates each expression for all rows at once)."""
         k = len(X)
+        if self._poly is not None:
+            f, entries = self._poly.values_many(np.asarray(X, dtype=float))
+            jac = np.zeros((k, self.m, self.n))
+            jac[:, self._rows, self._cols] = entries
+            return f, jac
         values = self._fj(*X.T)
         table = np.empty((len(values), k))
         for i, v in enumerate(values):  # constants come back as scalars
@@ -161,7 +321,7 @@ class NumericSystem:
 
     def inside(self, x: np.ndarray, tol: float = 1e-9) -> bool:
         """Within every range (with a tolerance) and satisfying every inequality."""
-        if np.any(x < self.lo - tol) or np.any(x > self.hi + tol):
+        if (x < self.lo - tol).any() or (x > self.hi + tol).any():
             return False
         for fn, rel in self.inequalities:
             v = float(fn(*x))

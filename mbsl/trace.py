@@ -69,7 +69,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .numeric import (INSIDE, RESIDUAL, NumericSystem, accept, lapack, min_norm_step,
+from .numeric import (INSIDE, LARGE, RESIDUAL, NumericSystem, accept, lapack, min_norm_step,
                       newton_polish, newton_polish_many, numeric_rank, project, project_many,
                       solve)
 
@@ -327,26 +327,122 @@ def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 
     needs it), or None."""
     y0 = y.copy()
     m, n = num.m, num.n
+    rhs = np.empty(m + 1)
     for _ in range(iterations):
         f, A = num.FJ(y, extra=1)  # A = [J(y); t]
         g = t @ (y - y0)
-        if np.max(np.abs(f), initial=0.0) < 1e-12 and abs(g) < 1e-12:
+        if (not m or abs(f).max() < 1e-12) and abs(g) < 1e-12:
             return (y, A[:m]) if jacobian else y
         A[m] = t
-        rhs = -np.append(f, g)
+        rhs[:m] = f
+        rhs[m] = g
+        np.negative(rhs, out=rhs)
         try:
             dy = solve(A, rhs) if m + 1 == n else None
         except np.linalg.LinAlgError:
             dy = None
-        if dy is None or not np.all(np.isfinite(dy)):
+        if dy is None or not np.isfinite(dy).all():
             dy = np.linalg.lstsq(A, rhs, rcond=None)[0]
         y = y + dy
-        if not np.all(np.isfinite(y)):
+        if not np.isfinite(y).all():
             return None
     f, J = num.FJ(y)
-    if m and not np.max(np.abs(f)) < RESIDUAL:
+    if m and not abs(f).max() < RESIDUAL:
         return None
     return (y, J) if jacobian else y
+
+
+class _Frozen:
+    """LU factors of [J; t] at a recent point of a walk, reused by the next steps (for a
+    system of more than numeric.LARGE variables, where a factorization costs more than
+    tens of evaluations of F): the corrector takes chord steps with them, F alone per
+    iteration, and the tangent [J(y); t]⁻¹ e_n is refined from them. Where either
+    converges slowly the factors are made anew at the current point; where the chord
+    steps fail the walk takes the Newton corrector. det [J(y); t] has the sign of the
+    factored matrix's M where the refinement converges (the eigenvalues of M⁻¹[J(y); t]
+    are then within 1 of 1)."""
+
+    def __init__(self):
+        self.lu = None
+        self.sign = 0.0
+
+    def factor(self, A: np.ndarray) -> bool:
+        lu, piv, info = lapack().dgetrf(A)
+        if info != 0 or not np.all(np.isfinite(np.diagonal(lu))):
+            self.lu = None
+            return False
+        self.lu = (lu, piv)
+        swaps = np.count_nonzero(piv != np.arange(len(piv)))
+        self.sign = float(np.prod(np.sign(np.diagonal(lu)))) * (-1.0) ** swaps
+        return True
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return lapack().dgetrs(self.lu[0], self.lu[1], b)[0]
+
+
+def _chord(num: NumericSystem, y0: np.ndarray, t: np.ndarray, frozen: _Frozen,
+           iterations: int = 12) -> Optional[np.ndarray]:
+    """correct() by chord steps with the frozen factors (made at y0 if there are none,
+    and anew once where the residual falls by less than a factor 4 in a step); the same
+    stopping test as correct(). None where it does not converge."""
+    m = num.m
+    if frozen.lu is None:
+        _, A = num.FJ(y0, extra=1)
+        A[m] = t
+        if not frozen.factor(A):
+            return None
+    y = y0.copy()
+    previous = np.inf
+    refreshed = False
+    for _ in range(iterations):
+        f = num.F(y)
+        g = t @ (y - y0)
+        r = max(np.max(np.abs(f), initial=0.0), abs(g))
+        if not np.isfinite(r):
+            return None
+        if r < 1e-12:
+            return y
+        if r > 0.25 * previous:
+            if refreshed:
+                return None
+            _, A = num.FJ(y, extra=1)
+            A[m] = t
+            if not frozen.factor(A):
+                return None
+            refreshed = True
+        y = y - frozen.solve(np.append(f, g))
+        previous = r
+    return None
+
+
+def _frozen_tangent(J: np.ndarray, t: np.ndarray, frozen: _Frozen) -> tuple[np.ndarray, float]:
+    """_tangent_sign(J, t) from the frozen factors M: [J; t] v = e_n by three steps of
+    iterative refinement, kept where the residuals fall by a factor 10 a step (M⁻¹[J; t]
+    near the identity: det [J; t] has M's sign) to 1e-6 of v (the tangent good to about
+    1e-6 times the condition number, enough to predict and to orient); else the factors
+    are made anew from [J; t] and the tangent is exact."""
+    n = J.shape[1]
+    A = np.vstack([J, t])
+    e = np.zeros(n)
+    e[-1] = 1.0
+    if frozen.lu is not None:
+        v = frozen.solve(e)
+        first = last = np.linalg.norm(e - A @ v)
+        for _ in range(3):
+            r = e - A @ v
+            last = np.linalg.norm(r)
+            v = v + frozen.solve(r)
+        r = np.linalg.norm(e - A @ v)
+        size = np.linalg.norm(v)
+        if np.isfinite(r) and r <= 0.1 * last and last <= 0.1 * first and \
+                r <= 1e-6 * size and size < 1e6:
+            return v / size, frozen.sign
+    if frozen.factor(A):
+        v = frozen.solve(e)
+        if np.all(np.isfinite(v)) and np.linalg.norm(v) < 1e6:
+            return v / np.linalg.norm(v), frozen.sign
+    frozen.lu = None
+    return _tangent_sign(J, t)
 
 
 class _Traced:
@@ -387,15 +483,25 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
     step = top
     hits = 0
     sign = _orientation(num.J(x0), t0)
+    frozen = _Frozen() if num.n > LARGE else None
     for _ in range(max_steps):
-        corrected = correct(num, x + step * t, t, jacobian=True)
-        y, Jy = corrected if corrected is not None else (None, None)
+        y = Jy = None
+        if frozen is not None:
+            y = _chord(num, x + step * t, t, frozen)
+        if y is None:
+            corrected = correct(num, x + step * t, t, jacobian=True)
+            y, Jy = corrected if corrected is not None else (None, None)
+            if frozen is not None:
+                frozen.lu = None
         if y is not None and np.linalg.norm(y - x) > h:  # strongly curved: shorter step
             step *= 0.9 * h / np.linalg.norm(y - x)
             continue
         ok = y is not None
         if ok:
-            t_new, new_sign = _tangent_sign(Jy, t)
+            if frozen is not None:
+                t_new, new_sign = _frozen_tangent(num.J(y) if Jy is None else Jy, t, frozen)
+            else:
+                t_new, new_sign = _tangent_sign(Jy, t)
             ok = t_new @ t > 0.5  # no jump to another branch
         if not ok:
             step /= 2
