@@ -839,6 +839,34 @@ def components(num: NumericSystem, pieces: list, radius: float,
     return [order.setdefault(int(r), len(order)) for r in raw]
 
 
+def follow(num: NumericSystem, x: np.ndarray, step: float, traced: _Traced,
+           stops: Optional[Counter] = None) -> list[np.ndarray]:
+    """The curve through x (a point of local dimension 1 not on a traced curve), then the
+    curves that meet it: the branches through its crossings (branch_seeds) and through
+    the points where it leaves the ranges (end_seeds), and theirs in turn. Each curve is
+    added to traced; the curves in the order they were walked."""
+    out: list = []
+    queue = [x]
+    while queue:  # the seed's curve, then the branches crossing it
+        x = queue.pop()
+        if traced.near(x, step) or local_dimension(num, x) != 1:
+            continue
+        crossings: list = []
+        ends: list = []
+        curve, why = trace_curve(num, x, step, traced, crossings=crossings, ends=ends)
+        if stops is not None:
+            stops.update(why)
+        out.append(curve)
+        traced.add(curve)
+        for xc, tc in crossings:
+            queue.extend(z for z in branch_seeds(num, xc, tc, step)
+                         if not traced.near(z, step))
+        for xe, te in ends:
+            queue.extend(z for z in end_seeds(num, xe, te, step)
+                         if not traced.near(z, step))
+    return out
+
+
 # ------------------------------------------------------------------ main
 def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int = 0,
           progress: Optional[Callable] = None) -> TraceResult:
@@ -884,23 +912,7 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
             surface_seeds.append(x)
         if dimension != 1 or d != 1 or traced.near(x, step):
             return
-        queue = [x]
-        while queue:  # the seed's curve, then the branches crossing it
-            x = queue.pop()
-            if traced.near(x, step) or local_dimension(num, x) != 1:
-                continue
-            crossings: list = []
-            ends: list = []
-            curve, why = trace_curve(num, x, step, traced, crossings=crossings, ends=ends)
-            stops.update(why)
-            pieces.append(curve)
-            traced.add(curve)
-            for xc, tc in crossings:
-                queue.extend(z for z in branch_seeds(num, xc, tc, step)
-                             if not traced.near(z, step))
-            for xe, te in ends:
-                queue.extend(z for z in end_seeds(num, xe, te, step)
-                             if not traced.near(z, step))
+        pieces.extend(follow(num, x, step, traced, stops))
 
     starts = num.lo + rng.random((n_seeds, num.n)) * span  # the stream of one at a time
     projected: dict[int, Optional[np.ndarray]] = {}  # Newton from the start, 20 at once
