@@ -207,6 +207,7 @@ class NumericSystem:
     _cols: np.ndarray = None
     _f: Optional[Callable] = None  # the residuals alone, for a large system (see from_system)
     _poly: Optional[_Polynomials] = None  # polynomial equations: evaluated without _fj
+    _csr: Optional[tuple] = None  # J_sparse's order of the entries and CSR structure
 
     @classmethod
     def from_system(cls, system: System, equations: Optional[Sequence[int]] = None,
@@ -297,6 +298,21 @@ class NumericSystem:
         if len(self._rows):
             out[self._rows, self._cols] = values[self.m:]
         return values[:self.m], out
+
+    def J_sparse(self, x: np.ndarray):
+        """J(x) as a scipy.sparse CSR matrix (736 non-zero entries of 185 x 186 on the
+        6-UPS)."""
+        from scipy.sparse import csr_matrix
+        if self._csr is None:
+            order = np.lexsort((self._cols, self._rows))
+            indptr = np.searchsorted(self._rows[order], np.arange(self.m + 1))
+            self._csr = (order, self._cols[order].astype(np.int32), indptr.astype(np.int32))
+        order, indices, indptr = self._csr
+        if self._poly is not None:
+            entries = self._poly.values(np.asarray(x, dtype=float))[1]
+        else:
+            entries = np.array(self._fj(*x.tolist()), dtype=float).reshape(-1)[self.m:]
+        return csr_matrix((entries[order], indices, indptr), shape=(self.m, self.n))
 
     def FJ_many(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """FJ at each row of X: F (k, m) and J (k, m, n), from one call of the lambdified
@@ -435,6 +451,9 @@ def newton_polish_many(num: NumericSystem, X: np.ndarray, iterations: int = 8,
     as newton_polish stops them); for a few hundred starts it costs about what a few
     cost one at a time."""
     X = np.array(X, dtype=float)
+    if num.n > LARGE and hasattr(num, "J_sparse"):
+        return np.array([_newton_polish_sparse(num, x, iterations, clip)
+                         for x in X]).reshape(X.shape)
     if len(X) < 2 or not hasattr(num, "FJ_many"):
         return np.array([newton_polish(num, x, iterations, clip) for x in X]).reshape(X.shape)
     active = np.arange(len(X))
@@ -470,6 +489,36 @@ def newton_polish_many(num: NumericSystem, X: np.ndarray, iterations: int = 8,
         moving = np.max(np.abs(dx), axis=1) >= 1e-15
         active = active[finite & moving]
     return X
+
+
+def _newton_polish_sparse(num: NumericSystem, x: np.ndarray, iterations: int,
+                          clip: bool) -> np.ndarray:
+    """newton_polish for a large system: J J^T of the normal equations from the sparse J
+    (on the 6-UPS its dense product cost more than the solve)."""
+    for _ in range(iterations):
+        f = num.F(x)
+        if np.max(np.abs(f), initial=0.0) < 1e-14:
+            break
+        js = num.J_sparse(x)
+        dx = None
+        if 0 < num.m <= num.n:
+            try:
+                dx = -(js.T @ solve((js @ js.T).toarray(), f))
+            except np.linalg.LinAlgError:
+                dx = None
+            if dx is not None and not (np.all(np.isfinite(dx)) and np.linalg.norm(js @ dx + f)
+                                       <= 1e-6 * (np.linalg.norm(f) + 1e-300)):
+                dx = None
+        if dx is None:
+            dx = np.linalg.lstsq(js.toarray(), -f, rcond=None)[0]
+        x = x + dx
+        if clip:
+            x = np.clip(x, num.lo, num.hi)
+        if not np.all(np.isfinite(x)):
+            break
+        if np.max(np.abs(dx)) < 1e-15:
+            break
+    return x
 
 
 def project_many(num: NumericSystem, X0: np.ndarray) -> list:

@@ -893,7 +893,7 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
 
     # least_squares' subproblems: by SVD for a small system (0.1 ms at 25 variables, and
     # fewer iterations), by LSMR for a large one (2 ms less per iteration at 109x110)
-    solver = "exact" if num.n <= 60 else "lsmr"
+    solver = "exact" if num.n <= LARGE else "lsmr"
 
     def pays(record) -> bool:
         return record[0] < 40 or record[1] * 20 >= record[0]
