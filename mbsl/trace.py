@@ -62,6 +62,7 @@ its normalization ξᵀξ = 1 when the system is even or odd in them
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -284,6 +285,26 @@ def tangent(J: np.ndarray, previous: Optional[np.ndarray]) -> np.ndarray:
     return _tangent_sign(J, previous)[0]
 
 
+_UNITS: dict = {}
+
+
+def _unit_and_range(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """e_n (read only) and arange(n), made once per size."""
+    if n not in _UNITS:
+        e = np.zeros(n)
+        e[-1] = 1.0
+        e.setflags(write=False)
+        _UNITS[n] = (e, np.arange(n))
+    return _UNITS[n]
+
+
+def _lu_sign(lu: np.ndarray, piv: np.ndarray) -> float:
+    """The sign of the determinant of the matrix LAPACK's getrf factored into lu, piv."""
+    odd = np.count_nonzero(np.diagonal(lu) < 0) + np.count_nonzero(
+        piv != _unit_and_range(len(piv))[1])
+    return -1.0 if odd % 2 else 1.0
+
+
 def _tangent_sign(J: np.ndarray, previous: Optional[np.ndarray]) -> tuple[np.ndarray, float]:
     """tangent(J, previous) and the sign of det [J; tangent] (_orientation), the sign from
     the fast path's LU factors where it is taken: det [J; t] has the sign of
@@ -294,13 +315,11 @@ def _tangent_sign(J: np.ndarray, previous: Optional[np.ndarray]) -> tuple[np.nda
         A = np.vstack([J, previous])
         lu, piv, info = lapack().dgetrf(A)
         if info == 0:
-            e = np.zeros(n)
-            e[-1] = 1.0
+            e, _ = _unit_and_range(n)
             v = lapack().dgetrs(lu, piv, e)[0]
-            if np.all(np.isfinite(v)) and np.linalg.norm(v) < 1e6:
-                swaps = np.count_nonzero(piv != np.arange(n))
-                sign = float(np.prod(np.sign(np.diagonal(lu)))) * (-1.0) ** swaps
-                return v / np.linalg.norm(v), sign
+            size = math.sqrt(v @ v)
+            if size < 1e6:  # (False for nan)
+                return v / size, _lu_sign(lu, piv)
     _, s, vt = np.linalg.svd(J, full_matrices=True)
     sv = np.zeros(n)
     sv[:len(s)] = s
@@ -372,8 +391,7 @@ class _Frozen:
             self.lu = None
             return False
         self.lu = (lu, piv)
-        swaps = np.count_nonzero(piv != np.arange(len(piv)))
-        self.sign = float(np.prod(np.sign(np.diagonal(lu)))) * (-1.0) ** swaps
+        self.sign = _lu_sign(lu, piv)
         return True
 
     def solve(self, b: np.ndarray) -> np.ndarray:
@@ -493,9 +511,12 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
             y, Jy = corrected if corrected is not None else (None, None)
             if frozen is not None:
                 frozen.lu = None
-        if y is not None and np.linalg.norm(y - x) > h:  # strongly curved: shorter step
-            step *= 0.9 * h / np.linalg.norm(y - x)
-            continue
+        if y is not None:
+            d = y - x
+            chord = math.sqrt(d @ d)
+            if chord > h:  # strongly curved: shorter step
+                step *= 0.9 * h / chord
+                continue
         ok = y is not None
         if ok:
             if frozen is not None:
