@@ -1,4 +1,8 @@
-"""The compiled system as numpy functions: residual and Jacobian, lambdified once.
+"""The compiled system as numpy functions: residual and Jacobian, built once.
+
+Polynomial equations (all the compiler emits: CUIK solves polynomial systems) become
+arrays of monomials and coefficients, evaluated by a few numpy operations
+(_Polynomials); anything else is lambdified.
 
 This is the numerical face of the IR after the passes: the same equations the
 cuik target emits (before the cuik-only split of single monomials, which does
@@ -213,7 +217,7 @@ class NumericSystem:
     def from_system(cls, system: System, equations: Optional[Sequence[int]] = None,
                     variables: Optional[Sequence[str]] = None,
                     fixed: Optional[dict] = None) -> "NumericSystem":
-        """Lambdify the equations (indices; default all "=" equations) over the variables
+        """The equations (indices; default all "=" equations) over the variables
         (default all). ``fixed`` gives values for variables left out."""
         values = {s: sympy.Float(_float(v, f"the constant {s}"), 30)
                   for s, v in system.constant_values().items()}

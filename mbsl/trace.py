@@ -23,7 +23,10 @@ Pure functions over a :class:`~mbsl.numeric.NumericSystem`:
    ranges (after halving its last step down to h/64 towards the boundary),
    closes on itself, or runs along a curve already traced (three
    consecutive points within h/2 of it); where it leaves, its last point is
-   put exactly on the bound it crossed (Newton with that variable fixed);
+   put exactly on the bound it crossed (Newton with that variable fixed). On a
+   system of more than numeric.LARGE (60) variables the corrector takes chord
+   steps with LU factors of [J; t] kept from a recent point, and the tangent is
+   refined from them (_Frozen): new factors only where either converges slowly;
 4. **branches**: where det [J; t] changes sign along a walk, it crossed another
    branch: Newton from points 3h away in the plane of t and the second null
    direction of J gives seeds on it. Where a walk leaves the ranges, the same
@@ -618,8 +621,8 @@ def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> 
     """Points on the other branches through a crossing just after x (walking along t).
 
     Near a simple crossing the Jacobian has a second small singular value; its right
-    singular vector v, with t, spans the tangents of both branches. Predict at distance
-    3h from the crossing in directions of that plane, and project by Newton."""
+    singular vector v, with t, spans the tangents of both branches. Predict at distances
+    3h, 6h and 12h from the crossing in directions of that plane, and project by Newton."""
     y = correct(num, x + 0.5 * h * t, t)
     centre = y if y is not None else x
     _, _, vt = np.linalg.svd(num.J(centre), full_matrices=True)
@@ -631,8 +634,12 @@ def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> 
     if np.linalg.norm(v) < 1e-9:
         return []
     v = v / np.linalg.norm(v)
-    starts = [centre + sgn * 3 * h * (np.cos(angle) * t + np.sin(angle) * v)
-              for angle in np.linspace(0, np.pi, 7)[1:-1] for sgn in (1.0, -1.0)]
+    # at 3h, and at 6h and 12h too: where the branches meet at a small angle, the points
+    # 3h out on the other one are within h of the curve walked, and the caller drops them
+    # (the 3-RPS lost two short curves so, which a chance seed had found)
+    starts = [centre + sgn * r * h * (np.cos(angle) * t + np.sin(angle) * v)
+              for r in (3, 6, 12) for angle in np.linspace(0, np.pi, 7)[1:-1]
+              for sgn in (1.0, -1.0)]
     with np.errstate(all="ignore"):  # Newton from all of them at once
         polished = newton_polish_many(num, np.array(starts), 10)
     return [z for z in (accept(num, y) for y in polished) if z is not None]
@@ -914,7 +921,7 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
 
     # least_squares' subproblems: by SVD for a small system (0.1 ms at 25 variables, and
     # fewer iterations), by LSMR for a large one (2 ms less per iteration at 109x110)
-    solver = "exact" if num.n <= LARGE else "lsmr"
+    solver = "lsmr"
 
     def pays(record) -> bool:
         return record[0] < 40 or record[1] * 20 >= record[0]
