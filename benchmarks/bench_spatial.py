@@ -2,7 +2,8 @@
 
     python benchmarks/bench_spatial.py [--compile-runs 5] [--trace-runs 3] [--only NAME,...]
 
-For each spatial example (and the 6-UPS Gough-Stewart built from leg bodies),
+For each spatial example (and the 6-UPS Gough-Stewart built from leg bodies; the PUMA
+arm's section of four held joints),
 ``python -m mbsl.cli examples/NAME.mbs -o TMP.cuik`` is run --compile-runs
 times and ``python -m mbsl.cli trace examples/NAME.mbs -o TMP.png -q`` (its
 section: a curve) --trace-runs times, each in a fresh interpreter (imports,
@@ -24,7 +25,7 @@ from pathlib import Path
 from _timing import ROOT, medians, run  # benchmarks/ is the script's folder, on sys.path
 
 EXAMPLES = ("gough_stewart", "gough_stewart_ups", "elbow_arm", "linear_delta", "rotary_delta",
-            "three_rps")
+            "three_rps", "puma_arm")
 
 
 def main() -> int:
