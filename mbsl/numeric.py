@@ -187,7 +187,10 @@ def _polynomial_terms(exprs: list, syms: list) -> Optional[list]:
             return None
         eq = []
         for key, coef in terms.items():
-            value = float(sympy.N(coef, 30))
+            try:
+                value = float(sympy.N(coef, 30))
+            except (TypeError, ValueError):  # not real: lambdify's path says what is wrong
+                return None
             if not np.isfinite(value):
                 return None
             if value != 0.0:

@@ -428,3 +428,47 @@ def test_planar_stewart(gen, simplify):
     v = stewart(0.2, 2.0, 2.0)
     assert v["c1"] == v["c2"] == 0.0 and 1 < v["l3"] < 3
     g.assert_singular(g.point(v))
+
+
+# ------------------------------------------ polynomial evaluation (numeric._Polynomials)
+@pytest.mark.parametrize("name", ["three_r", "puma_arm", "rotary_delta"])
+def test_polynomial_evaluation_equals_lambdified_code(name, monkeypatch):
+    """F and J from the arrays of monomials equal those of lambdified code (the path for
+    non-polynomial equations), one point at a time and many at once."""
+    import mbsl.numeric as numeric
+
+    system = compile_example(name)
+    num = numeric.NumericSystem.from_system(system)
+    assert num._poly is not None
+    monkeypatch.setattr(numeric, "_polynomial_terms", lambda exprs, syms: None)
+    ref = numeric.NumericSystem.from_system(system)
+    assert ref._poly is None
+    rng = np.random.default_rng(5)
+    X = num.lo + rng.random((6, num.n)) * (num.hi - num.lo)
+    Fm, Jm = num.FJ_many(X)
+    for k, x in enumerate(X):
+        f, jac = num.FJ(x)
+        scale = 1 + np.abs(ref.F(x))
+        assert np.all(np.abs(f - ref.F(x)) <= 1e-13 * scale)
+        assert np.allclose(jac, ref.J(x), rtol=1e-13, atol=1e-13)
+        assert np.allclose(num.F(x), f, rtol=0, atol=1e-15)
+        assert np.allclose(Fm[k], f, rtol=0, atol=1e-14) and np.allclose(Jm[k], jac, atol=1e-14)
+        assert np.array_equal(num.J_sparse(x).toarray(), jac)
+
+
+def test_non_polynomial_equations_are_lambdified():
+    import sympy
+
+    from mbsl.numeric import _polynomial_terms
+
+    x, y = sympy.symbols("x y")
+    assert _polynomial_terms([sympy.sin(x) - y], [x, y]) is None
+    assert _polynomial_terms([x ** sympy.Rational(1, 2) - y], [x, y]) is None
+    def terms(expr, syms):
+        (eq,) = _polynomial_terms([expr], syms)
+        return sorted((tuple(sorted(p.items())), c) for c, p in eq)
+
+    assert terms(sympy.sqrt(2) * x * y ** 2 - 3, [x, y]) == [((), -3.0),
+                                                            (((0, 1), (1, 2)), math.sqrt(2))]
+    # a product not expanded is expanded
+    assert terms((x + 1) * (x - 1), [x]) == [((), -1.0), (((0, 2),), 1.0)]
