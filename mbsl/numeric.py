@@ -550,8 +550,8 @@ def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
     First a bounded Gauss-Newton (minimum-norm Newton steps, each iterate projected on
     the ranges: cheap, under a millisecond); if it fails and fallback is set, scipy's
     bounded least_squares (trust-region reflective, its subproblems by SVD, or by LSMR
-    for trace's seeds: 2 ms less per iteration on a 109x110 system, and as many seeds
-    reach the set), polished by Newton. Without newton, the least_squares part alone (the
+    for trace's seeds on a system of more than LARGE variables: 2 ms less per iteration
+    on a 109x110 system, and as many seeds reach the set), polished by Newton. Without newton, the least_squares part alone (the
     caller has tried Newton from x0)."""
     with np.errstate(all="ignore"):
         if newton:
