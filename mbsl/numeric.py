@@ -1,4 +1,8 @@
-"""The compiled system as numpy functions: residual and Jacobian, lambdified once.
+"""The compiled system as numpy functions: residual and Jacobian, built once.
+
+Polynomial equations (all the compiler emits: CUIK solves polynomial systems) become
+arrays of monomials and coefficients, evaluated by a few numpy operations
+(_Polynomials); anything else is lambdified.
 
 This is the numerical face of the IR after the passes: the same equations the
 cuik target emits (before the cuik-only split of single monomials, which does
@@ -9,6 +13,10 @@ itself does not pay for numpy and scipy at start-up.
     num = NumericSystem.from_system(system)
     num.F(x)      # residuals of the equations, shape (m,)
     num.J(x)      # dense Jacobian, shape (m, n)
+    project(num, x0)   # the point of the solution set reached from x0, or None
+
+The projection (bounded Gauss-Newton, least_squares as fallback) lives here, not in
+trace, because both trace's seeds and assembled_configurations use it.
 """
 
 from __future__ import annotations
@@ -24,6 +32,10 @@ from .ir import System
 
 #: Equation kinds that belong to Φ (the rank pass appends "rank" and "norm").
 PHI_KINDS = ("kinematic", "circle", "limit_def", "limit_slack")
+
+LARGE = 60  # variables: above, trace's walk reuses LU factors across steps (chord steps)
+RESIDUAL = 1e-10  # a point is on the solution set when max |F| is below this
+INSIDE = 1e-9  # tolerance on the ranges
 
 
 def _float(expr, what: str) -> float:
@@ -50,6 +62,143 @@ def _floats(expr: sympy.Expr) -> sympy.Expr:
     return expr.replace(constant, value)
 
 
+class _Polynomials:
+    """Polynomial equations as arrays, evaluated by a few numpy operations whatever their
+    number (lambdified code runs one Python operation per term: 50 microseconds for the
+    185 equations of the 6-UPS, 100 with its Jacobian, against about 15 here).
+
+    Each distinct monomial is a row of variable indices, a power repeated, padded with
+    the index n of a constant 1: its value is the product of x extended by 1 over the row.
+    Residual i is the sum of its terms coefficient * monomial (np.bincount by equation);
+    the Jacobian's non-zero entries likewise from the terms' derivatives, exact (a power
+    e of v gives e * v^(e-1))."""
+
+    def __init__(self, n: int, m: int, terms: list):
+        # terms: per equation, [(coefficient, exponents {variable index: power})]
+        self.n, self.m = n, m
+        monomials: dict = {}
+
+        def monomial(powers: dict) -> int:
+            key = tuple(sorted(powers.items()))
+            return monomials.setdefault(key, len(monomials))
+
+        f_mon, f_coef, f_count = [], [], []
+        entry: dict = {}
+        j_terms: dict = {}
+        for r, eq in enumerate(terms):
+            f_count.append(len(eq))
+            for coef, powers in eq:
+                f_mon.append(monomial(powers))
+                f_coef.append(coef)
+                for v, e in powers.items():
+                    lower = dict(powers)
+                    if e == 1:
+                        del lower[v]
+                    else:
+                        lower[v] = e - 1
+                    j_terms.setdefault((r, v), []).append((coef * e, monomial(lower)))
+        self.rows = np.array([r for r, _ in sorted(j_terms)], dtype=int)
+        self.cols = np.array([c for _, c in sorted(j_terms)], dtype=int)
+        j_mon, j_coef, j_count = [], [], []
+        for key in sorted(j_terms):
+            j_count.append(len(j_terms[key]))
+            for coef, mon in j_terms[key]:
+                j_coef.append(coef)
+                j_mon.append(mon)
+        degree = max((sum(p for _, p in key) for key in monomials), default=0)
+        idx = np.full((len(monomials), max(degree, 1)), n, dtype=int)
+        for key, k in monomials.items():
+            flat = [v for v, p in key for _ in range(p)]
+            idx[k, :len(flat)] = flat
+        self.idx = idx
+        self.f_mon, self.f_coef = np.array(f_mon, dtype=int), np.array(f_coef, dtype=float)
+        self.j_mon, self.j_coef = np.array(j_mon, dtype=int), np.array(j_coef, dtype=float)
+
+        # every term, the residuals' then the Jacobian entries', in one gather and one sum
+        self.all_mon = np.concatenate([self.f_mon, self.j_mon])
+        self.all_coef = np.concatenate([self.f_coef, self.j_coef])
+        self.groups = m + len(j_count)
+        self.all_group = np.concatenate([np.repeat(np.arange(m), f_count),
+                                         m + np.repeat(np.arange(len(j_count)), j_count)])
+        self.columns = [idx[:, k].copy() for k in range(idx.shape[1])]
+        self.ext = np.ones(n + 1)
+
+    def values(self, x: np.ndarray, jacobian: bool = True):
+        """(F, the non-zero Jacobian entries or None) at x."""
+        ext = self.ext
+        ext[:self.n] = x
+        mons = ext[self.columns[0]]
+        for col in self.columns[1:]:
+            mons = mons * ext[col]
+        if not jacobian:
+            return np.bincount(self.all_group[:len(self.f_mon)],
+                               mons[self.f_mon] * self.f_coef, minlength=self.m), None
+        out = np.bincount(self.all_group, mons[self.all_mon] * self.all_coef,
+                          minlength=self.groups)
+        return out[:self.m], out[self.m:]
+
+    def values_many(self, X: np.ndarray):
+        """(F, the non-zero Jacobian entries) at each row of X, shapes (k, m) and (k, K)."""
+        ext = np.concatenate([X, np.ones((len(X), 1))], axis=1)
+        mons = ext[:, self.columns[0]]
+        for col in self.columns[1:]:
+            mons = mons * ext[:, col]
+        terms = mons[:, self.all_mon] * self.all_coef
+        out = np.zeros((len(X), self.groups))
+        for k in range(len(X)):  # bincount is one-dimensional; the rows are few
+            out[k] = np.bincount(self.all_group, terms[k], minlength=self.groups)
+        return out[:, :self.m], out[:, self.m:]
+
+
+def _polynomial_terms(exprs: list, syms: list) -> Optional[list]:
+    """Each expression as [(coefficient, {variable index: power})], or None where one is not
+    a polynomial in syms with numeric coefficients (lambdify evaluates those)."""
+    where = {s: k for k, s in enumerate(syms)}
+    out = []
+    for e in exprs:
+        terms: dict = {}
+        for attempt in (e, None):
+            if attempt is None:
+                attempt = sympy.expand(e)
+            ok = True
+            terms = {}
+            for term in sympy.Add.make_args(attempt):
+                coef, rest = term.as_coeff_Mul()
+                powers: dict = {}
+                for factor in sympy.Mul.make_args(rest):
+                    base, exp = factor.as_base_exp()
+                    if factor.is_number:
+                        coef = coef * factor
+                        continue
+                    if base not in where or not (exp.is_Integer and exp > 0):
+                        ok = False
+                        break
+                    powers[where[base]] = powers.get(where[base], 0) + int(exp)
+                if not ok:
+                    break
+                if not coef.is_number:
+                    ok = False
+                    break
+                key = tuple(sorted(powers.items()))
+                terms[key] = terms.get(key, 0) + coef
+            if ok:
+                break
+        if not ok:
+            return None
+        eq = []
+        for key, coef in terms.items():
+            try:
+                value = float(sympy.N(coef, 30))
+            except (TypeError, ValueError):  # not real: lambdify's path says what is wrong
+                return None
+            if not np.isfinite(value):
+                return None
+            if value != 0.0:
+                eq.append((value, dict(key)))
+        out.append(eq)
+    return out
+
+
 @dataclass
 class NumericSystem:
     """Residual and Jacobian of a set of equations over a set of variables."""
@@ -58,18 +207,20 @@ class NumericSystem:
     lo: np.ndarray
     hi: np.ndarray
     equations: tuple[int, ...]  # indices of the equations (in System.equations) in F
-    _f: Callable
-    _j: Callable
+    _fj: Callable  # the residuals, then the non-zero Jacobian entries: one call, one cse
     inequalities: tuple = ()  # (function, relation) for "<=" / ">=" equations
     multipliers: tuple[int, ...] = ()  # indices (in names) of the multiplier variables
-    _rows: np.ndarray = None  # positions of the non-zero Jacobian entries _j returns
+    _rows: np.ndarray = None  # positions of the non-zero Jacobian entries _fj returns
     _cols: np.ndarray = None
+    _f: Optional[Callable] = None  # the residuals alone, for a large system (see from_system)
+    _poly: Optional[_Polynomials] = None  # polynomial equations: evaluated without _fj
+    _csr: Optional[tuple] = None  # J_sparse's order of the entries and CSR structure
 
     @classmethod
     def from_system(cls, system: System, equations: Optional[Sequence[int]] = None,
                     variables: Optional[Sequence[str]] = None,
                     fixed: Optional[dict] = None) -> "NumericSystem":
-        """Lambdify the equations (indices; default all "=" equations) over the variables
+        """The equations (indices; default all "=" equations) over the variables
         (default all). ``fixed`` gives values for variables left out."""
         values = {s: sympy.Float(_float(v, f"the constant {s}"), 30)
                   for s, v in system.constant_values().items()}
@@ -88,15 +239,27 @@ class NumericSystem:
         if missing:
             raise MbslError("cannot evaluate the system numerically: unknown symbols "
                             + ", ".join(missing))
-        # the Jacobian is sparse: lambdify its non-zero entries only, scattered into a
-        # dense array at evaluation (building a nested-list matrix costs more than the math)
-        entries = [(r, c, sympy.diff(e, s)) for r, e in enumerate(exprs)
-                   for c, s in enumerate(syms) if s in e.free_symbols]
-        entries = [(r, c, d) for r, c, d in entries if d != 0]
-        f = sympy.lambdify(syms, list(exprs), modules="numpy", cse=True)
-        j = sympy.lambdify(syms, [d for _, _, d in entries], modules="numpy", cse=True)
-        rows = np.array([r for r, _, _ in entries], dtype=int)
-        cols = np.array([c for _, c, _ in entries], dtype=int)
+        terms = _polynomial_terms(exprs, syms)
+        poly = fj = f = None
+        if terms is not None:  # the usual case: the systems CUIK solves are polynomial
+            poly = _Polynomials(len(syms), len(exprs), terms)
+            rows, cols = poly.rows, poly.cols
+        else:
+            # the Jacobian is sparse: lambdify its non-zero entries only, scattered into a
+            # dense array at evaluation (a nested-list matrix costs more than the math)
+            entries = [(r, c, sympy.diff(e, s)) for r, e in enumerate(exprs)
+                       for c, s in enumerate(syms) if s in e.free_symbols]
+            entries = [(r, c, d) for r, c, d in entries if d != 0]
+            # one function for both: the residual and the Jacobian share their
+            # subexpressions (Newton needs both at every point); one call costs less
+            fj = sympy.lambdify(syms, list(exprs) + [d for _, _, d in entries],
+                                modules="numpy", cse=True)
+            # a large system's walk evaluates F alone several times per point (chord
+            # steps): there, F by itself costs half of F with J
+            f = sympy.lambdify(syms, list(exprs), modules="numpy", cse=True) \
+                if len(syms) > LARGE else None
+            rows = np.array([r for r, _, _ in entries], dtype=int)
+            cols = np.array([c for _, c, _ in entries], dtype=int)
         ineq = []
         for e in system.equations:
             if e.relation != "=":
@@ -109,7 +272,7 @@ class NumericSystem:
         mult = tuple(k for k, n in enumerate(variables) if by_name[n].kind == "multiplier")
         if not mult and system.rank is None:  # it may hold rank conditions of its own
             mult = _normalized_multipliers(exprs, syms)
-        return cls(variables, lo, hi, equations, f, j, tuple(ineq), mult, rows, cols)
+        return cls(variables, lo, hi, equations, fj, tuple(ineq), mult, rows, cols, f, poly)
 
     # ------------------------------------------------------------ evaluation
     @property
@@ -121,20 +284,67 @@ class NumericSystem:
         return len(self.equations)
 
     def F(self, x: np.ndarray) -> np.ndarray:
-        return np.array(self._f(*x.tolist()), dtype=float).reshape(-1)
+        if self._poly is not None:
+            return self._poly.values(np.asarray(x, dtype=float), jacobian=False)[0]
+        if self._f is not None:
+            return np.array(self._f(*x.tolist()), dtype=float).reshape(-1)
+        return np.array(self._fj(*x.tolist())[:self.m], dtype=float).reshape(-1)
 
     def J(self, x: np.ndarray) -> np.ndarray:
-        out = np.zeros((self.m, self.n))
+        return self.FJ(x)[1]
+
+    def FJ(self, x: np.ndarray, extra: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """F(x) and J(x) from one evaluation; with extra, J has that many more rows, zero,
+        for the caller to fill (the corrector's [J; t] without a copy)."""
+        out = np.zeros((self.m + extra, self.n))
+        if self._poly is not None:
+            f, entries = self._poly.values(np.asarray(x, dtype=float))
+            out[self._rows, self._cols] = entries
+            return f, out
+        values = np.array(self._fj(*x.tolist()), dtype=float).reshape(-1)
         if len(self._rows):
-            out[self._rows, self._cols] = self._j(*x.tolist())
-        return out
+            out[self._rows, self._cols] = values[self.m:]
+        return values[:self.m], out
+
+    def J_sparse(self, x: np.ndarray):
+        """J(x) as a scipy.sparse CSR matrix (736 non-zero entries of 185 x 186 on the
+        6-UPS)."""
+        from scipy.sparse import csr_matrix
+        if self._csr is None:
+            order = np.lexsort((self._cols, self._rows))
+            indptr = np.searchsorted(self._rows[order], np.arange(self.m + 1))
+            self._csr = (order, self._cols[order].astype(np.int32), indptr.astype(np.int32))
+        order, indices, indptr = self._csr
+        if self._poly is not None:
+            entries = self._poly.values(np.asarray(x, dtype=float))[1]
+        else:
+            entries = np.array(self._fj(*x.tolist()), dtype=float).reshape(-1)[self.m:]
+        return csr_matrix((entries[order], indices, indptr), shape=(self.m, self.n))
+
+    def FJ_many(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """FJ at each row of X: F (k, m) and J (k, m, n), from one call of the lambdified
+        function on the columns (numpy evaluates each expression for all rows at once)."""
+        k = len(X)
+        if self._poly is not None:
+            f, entries = self._poly.values_many(np.asarray(X, dtype=float))
+            jac = np.zeros((k, self.m, self.n))
+            jac[:, self._rows, self._cols] = entries
+            return f, jac
+        values = self._fj(*X.T)
+        table = np.empty((len(values), k))
+        for i, v in enumerate(values):  # constants come back as scalars
+            table[i] = v
+        jac = np.zeros((k, self.m, self.n))
+        if len(self._rows):
+            jac[:, self._rows, self._cols] = table[self.m:].T
+        return table[:self.m].T, jac
 
     def index(self, name: str) -> int:
         return self.names.index(name)
 
     def inside(self, x: np.ndarray, tol: float = 1e-9) -> bool:
         """Within every range (with a tolerance) and satisfying every inequality."""
-        if np.any(x < self.lo - tol) or np.any(x > self.hi + tol):
+        if (x < self.lo - tol).any() or (x > self.hi + tol).any():
             return False
         for fn, rel in self.inequalities:
             v = float(fn(*x))
@@ -184,6 +394,185 @@ def _degree_in(term: sympy.Expr, variables: frozenset) -> int:
     return degree
 
 
+# ------------------------------------------- projection onto the solution set
+_LAPACK = []
+
+
+def lapack():
+    """scipy.linalg.lapack, imported on first use (mbslc check does not need it)."""
+    if not _LAPACK:
+        from scipy.linalg import lapack as module
+        _LAPACK.append(module)
+    return _LAPACK[0]
+
+
+def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """np.linalg.solve for one square system by LAPACK's dgesv directly (the same routine,
+    without numpy's gufunc set-up: 13 against 30 microseconds at 25x25; a walk solves
+    several per step). LinAlgError where a is exactly singular, as numpy."""
+    _, _, x, info = lapack().dgesv(a, b)
+    if info != 0:
+        raise np.linalg.LinAlgError("singular matrix")
+    return x
+
+
+def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The minimum-norm solution of jac·dx = -f: by the normal equations
+    dx = -jacᵀ (jac jacᵀ)⁻¹ f (a 109×110 system: 0.26 ms, against 2.0 ms for the SVD of
+    lstsq), checked by its residual; where jac is rank-deficient or ill-conditioned (a
+    crossing of branches, a point of the boundary) the SVD's least-squares step."""
+    m, n = jac.shape
+    if 0 < m <= n:
+        try:
+            dx = -jac.T @ solve(jac @ jac.T, f)
+        except np.linalg.LinAlgError:
+            dx = None
+        if dx is not None and np.all(np.isfinite(dx)) and \
+                np.linalg.norm(jac @ dx + f) <= 1e-6 * (np.linalg.norm(f) + 1e-300):
+            return dx
+    return np.linalg.lstsq(jac, -f, rcond=None)[0]
+
+
+def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
+                  clip: bool = False) -> np.ndarray:
+    """Minimum-norm Newton steps (Gauss-Newton on an under-determined system); with clip,
+    each iterate is projected on the ranges (a bounded Gauss-Newton)."""
+    for _ in range(iterations):
+        f, jac = num.FJ(x)
+        if np.max(np.abs(f), initial=0.0) < 1e-14:
+            break
+        dx = min_norm_step(jac, f)
+        x = x + dx
+        if clip:
+            x = np.clip(x, num.lo, num.hi)
+        if not np.all(np.isfinite(x)):
+            break
+        if np.max(np.abs(dx)) < 1e-15:
+            break
+    return x
+
+
+def newton_polish_many(num: NumericSystem, X: np.ndarray, iterations: int = 8,
+                       clip: bool = False) -> np.ndarray:
+    """newton_polish from each row of X, all rows at once (the same steps, rows stopping
+    as newton_polish stops them); for a few hundred starts it costs about what a few
+    cost one at a time."""
+    X = np.array(X, dtype=float)
+    if num.n > LARGE and hasattr(num, "J_sparse"):
+        return np.array([_newton_polish_sparse(num, x, iterations, clip)
+                         for x in X]).reshape(X.shape)
+    if len(X) < 2 or not hasattr(num, "FJ_many"):
+        return np.array([newton_polish(num, x, iterations, clip) for x in X]).reshape(X.shape)
+    active = np.arange(len(X))
+    for _ in range(iterations):
+        if not len(active):
+            break
+        f, jac = num.FJ_many(X[active])
+        going = np.max(np.abs(f), axis=1, initial=0.0) >= 1e-14
+        active, f, jac = active[going], f[going], jac[going]
+        if not len(active):
+            break
+        dx = None
+        m, n = num.m, num.n
+        if 0 < m <= n:
+            try:
+                w = np.linalg.solve(jac @ jac.transpose(0, 2, 1), f[:, :, None])
+                dx = -(jac.transpose(0, 2, 1) @ w)[:, :, 0]
+            except np.linalg.LinAlgError:
+                dx = None
+        if dx is None:
+            dx = np.array([min_norm_step(j, v) for j, v in zip(jac, f)])
+        else:  # rows where the normal equations fail their check: min_norm_step's lstsq
+            bad = ~(np.all(np.isfinite(dx), axis=1) & (
+                np.linalg.norm((jac @ dx[:, :, None])[:, :, 0] + f, axis=1)
+                <= 1e-6 * (np.linalg.norm(f, axis=1) + 1e-300)))
+            for r in np.flatnonzero(bad):
+                dx[r] = np.linalg.lstsq(jac[r], -f[r], rcond=None)[0]
+        x = X[active] + dx
+        if clip:
+            x = np.clip(x, num.lo, num.hi)
+        X[active] = x
+        finite = np.all(np.isfinite(x), axis=1)
+        moving = np.max(np.abs(dx), axis=1) >= 1e-15
+        active = active[finite & moving]
+    return X
+
+
+def _newton_polish_sparse(num: NumericSystem, x: np.ndarray, iterations: int,
+                          clip: bool) -> np.ndarray:
+    """newton_polish for a large system: J J^T of the normal equations from the sparse J
+    (on the 6-UPS its dense product cost more than the solve)."""
+    for _ in range(iterations):
+        f = num.F(x)
+        if np.max(np.abs(f), initial=0.0) < 1e-14:
+            break
+        js = num.J_sparse(x)
+        dx = None
+        if 0 < num.m <= num.n:
+            try:
+                dx = -(js.T @ solve((js @ js.T).toarray(), f))
+            except np.linalg.LinAlgError:
+                dx = None
+            if dx is not None and not (np.all(np.isfinite(dx)) and np.linalg.norm(js @ dx + f)
+                                       <= 1e-6 * (np.linalg.norm(f) + 1e-300)):
+                dx = None
+        if dx is None:
+            dx = np.linalg.lstsq(js.toarray(), -f, rcond=None)[0]
+        x = x + dx
+        if clip:
+            x = np.clip(x, num.lo, num.hi)
+        if not np.all(np.isfinite(x)):
+            break
+        if np.max(np.abs(dx)) < 1e-15:
+            break
+    return x
+
+
+def project_many(num: NumericSystem, X0: np.ndarray) -> list:
+    """project(num, x0, fallback=False) for each row of X0, the Newton steps of all rows at
+    once."""
+    with np.errstate(all="ignore"):
+        X = newton_polish_many(num, np.clip(X0, num.lo, num.hi), 25, clip=True)
+        return [accept(num, x) for x in X]
+
+
+def accept(num: NumericSystem, x: np.ndarray) -> Optional[np.ndarray]:
+    """x (clipped to the ranges) where it is finite, on the set and in the ranges; else None."""
+    if np.all(np.isfinite(x)) and num.residual(x) < RESIDUAL and num.inside(x, INSIDE):
+        return np.clip(x, num.lo, num.hi)
+    return None
+
+
+def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
+            tr_solver: str = "exact", newton: bool = True) -> Optional[np.ndarray]:
+    """The point of the solution set reached from x0, or None.
+
+    First a bounded Gauss-Newton (minimum-norm Newton steps, each iterate projected on
+    the ranges: cheap, under a millisecond); if it fails and fallback is set, scipy's
+    bounded least_squares (trust-region reflective, its subproblems by SVD, or by LSMR
+    for trace's seeds on a system of more than LARGE variables: 2 ms less per iteration
+    on a 109x110 system, and as many seeds reach the set), polished by Newton. Without newton, the least_squares part alone (the
+    caller has tried Newton from x0)."""
+    with np.errstate(all="ignore"):
+        if newton:
+            x = accept(num, newton_polish(num, np.clip(x0, num.lo, num.hi), 25, clip=True))
+            if x is not None or not fallback:
+                return x
+        from scipy.optimize import least_squares
+
+        lo, hi = num.lo, num.hi
+        wide = np.where(hi > lo, hi, lo + 1e-12)  # least_squares needs lo < hi
+        try:
+            sol = least_squares(num.F, np.clip(x0, lo, wide), jac=num.J, bounds=(lo, wide),
+                                method="trf", x_scale="jac", max_nfev=25, tr_solver=tr_solver)
+        except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+            return None
+        if not np.all(np.isfinite(sol.fun)) or np.max(np.abs(sol.fun), initial=0.0) > 1e-3:
+            return None
+        return accept(num, newton_polish(num, sol.x))
+
+
+
 def phi_indices(system: System) -> tuple[list[int], list[str]]:
     """The equations of Φ (the "=" ones of PHI_KINDS) and the configuration variables q."""
     phi = [i for i, e in enumerate(system.equations)
@@ -206,8 +595,6 @@ def assembled_configurations(system: System, count: int = 5, tries: int = 400,
     With circles, each start puts every angle's cosine and sine on its circle, and a
     cosine or sine at ±1 does not count as at a bound (the circle bounds it, not a
     limit: a parallelogram's coupler keeps cos = 1 on all of its motion)."""
-    from .trace import project
-
     phi, q = phi_indices(system)
     if not phi or not q:
         return None, []

@@ -23,7 +23,10 @@ Pure functions over a :class:`~mbsl.numeric.NumericSystem`:
    ranges (after halving its last step down to h/64 towards the boundary),
    closes on itself, or runs along a curve already traced (three
    consecutive points within h/2 of it); where it leaves, its last point is
-   put exactly on the bound it crossed (Newton with that variable fixed);
+   put exactly on the bound it crossed (Newton with that variable fixed). On a
+   system of more than numeric.LARGE (60) variables the corrector takes chord
+   steps with LU factors of [J; t] kept from a recent point, and the tangent is
+   refined from them (_Frozen): new factors only where either converges slowly;
 4. **branches**: where det [J; t] changes sign along a walk, it crossed another
    branch: Newton from points 3h away in the plane of t and the second null
    direction of J gives seeds on it. Where a walk leaves the ranges, the same
@@ -62,6 +65,7 @@ its normalization ξᵀξ = 1 when the system is even or odd in them
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -69,10 +73,10 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .numeric import NumericSystem, numeric_rank
+from .numeric import (INSIDE, LARGE, RESIDUAL, NumericSystem, accept, lapack, min_norm_step,
+                      newton_polish, newton_polish_many, numeric_rank, project, project_many,
+                      solve)
 
-RESIDUAL = 1e-10  # a point is on the solution set when max |F| is below this
-INSIDE = 1e-9  # tolerance on the ranges
 DUPLICATE = 1e-6  # distinct isolated points are farther apart than this
 
 
@@ -116,75 +120,6 @@ class TraceResult:
 
 
 # ----------------------------------------------------------------- seeds
-def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """The minimum-norm solution of jac·dx = -f: by the normal equations
-    dx = -jacᵀ (jac jacᵀ)⁻¹ f (a 109×110 system: 0.26 ms, against 2.0 ms for the SVD of
-    lstsq), checked by its residual; where jac is rank-deficient or ill-conditioned (a
-    crossing of branches, a point of the boundary) the SVD's least-squares step."""
-    m, n = jac.shape
-    if m <= n:
-        try:
-            dx = -jac.T @ np.linalg.solve(jac @ jac.T, f)
-        except np.linalg.LinAlgError:
-            dx = None
-        if dx is not None and np.all(np.isfinite(dx)) and \
-                np.linalg.norm(jac @ dx + f) <= 1e-6 * (np.linalg.norm(f) + 1e-300):
-            return dx
-    return np.linalg.lstsq(jac, -f, rcond=None)[0]
-
-
-def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
-                  clip: bool = False) -> np.ndarray:
-    """Minimum-norm Newton steps (Gauss-Newton on an under-determined system); with clip,
-    each iterate is projected on the ranges (a bounded Gauss-Newton)."""
-    for _ in range(iterations):
-        f = num.F(x)
-        if np.max(np.abs(f), initial=0.0) < 1e-14:
-            break
-        dx = min_norm_step(num.J(x), f)
-        x = x + dx
-        if clip:
-            x = np.clip(x, num.lo, num.hi)
-        if not np.all(np.isfinite(x)):
-            break
-        if np.max(np.abs(dx)) < 1e-15:
-            break
-    return x
-
-
-def _accept(num: NumericSystem, x: np.ndarray) -> Optional[np.ndarray]:
-    if np.all(np.isfinite(x)) and num.residual(x) < RESIDUAL and num.inside(x, INSIDE):
-        return np.clip(x, num.lo, num.hi)
-    return None
-
-
-def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
-            tr_solver: str = "exact") -> Optional[np.ndarray]:
-    """The point of the solution set reached from x0, or None.
-
-    First a bounded Gauss-Newton (minimum-norm Newton steps, each iterate projected on
-    the ranges: cheap, under a millisecond); if it fails and fallback is set, scipy's
-    bounded least_squares (trust-region reflective, its subproblems by SVD, or by LSMR
-    for trace's seeds: 2 ms less per iteration on a 109x110 system, and as many seeds
-    reach the set), polished by Newton."""
-    with np.errstate(all="ignore"):
-        x = _accept(num, newton_polish(num, np.clip(x0, num.lo, num.hi), 25, clip=True))
-        if x is not None or not fallback:
-            return x
-        from scipy.optimize import least_squares
-
-        lo, hi = num.lo, num.hi
-        wide = np.where(hi > lo, hi, lo + 1e-12)  # least_squares needs lo < hi
-        try:
-            sol = least_squares(num.F, np.clip(x0, lo, wide), jac=num.J, bounds=(lo, wide),
-                                method="trf", x_scale="jac", max_nfev=25, tr_solver=tr_solver)
-        except (ValueError, np.linalg.LinAlgError, FloatingPointError):
-            return None
-        if not np.all(np.isfinite(sol.fun)) or np.max(np.abs(sol.fun), initial=0.0) > 1e-3:
-            return None
-        return _accept(num, newton_polish(num, sol.x))
-
-
 class _Stages:
     """A seed in two stages, for a system with rank conditions: the configuration first,
     then the multipliers. Random multipliers are far from any solution, and Newton from a
@@ -233,7 +168,7 @@ class _Stages:
         if xi[0] < 0:  # ξ and -ξ solve the same system: ξ1 >= 0
             xi = -xi
         x[mult] = xi
-        return _accept(num, newton_polish(num, x, 25, clip=True))
+        return accept(num, newton_polish(num, x, 25, clip=True))
 
 
 def local_dimension(num: NumericSystem, x: np.ndarray) -> int:
@@ -350,17 +285,44 @@ def tangent(J: np.ndarray, previous: Optional[np.ndarray]) -> np.ndarray:
     Fast path (J has n - 1 rows and a previous tangent): solve [J; previous] v = e_n.
     Otherwise, or if that system is ill-conditioned, from the SVD: previous projected on
     the numerical null space (which carries the walk straight through a crossing)."""
+    return _tangent_sign(J, previous)[0]
+
+
+_UNITS: dict = {}
+
+
+def _unit_and_range(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """e_n (read only) and arange(n), made once per size."""
+    if n not in _UNITS:
+        e = np.zeros(n)
+        e[-1] = 1.0
+        e.setflags(write=False)
+        _UNITS[n] = (e, np.arange(n))
+    return _UNITS[n]
+
+
+def _lu_sign(lu: np.ndarray, piv: np.ndarray) -> float:
+    """The sign of the determinant of the matrix LAPACK's getrf factored into lu, piv."""
+    odd = np.count_nonzero(np.diagonal(lu) < 0) + np.count_nonzero(
+        piv != _unit_and_range(len(piv))[1])
+    return -1.0 if odd % 2 else 1.0
+
+
+def _tangent_sign(J: np.ndarray, previous: Optional[np.ndarray]) -> tuple[np.ndarray, float]:
+    """tangent(J, previous) and the sign of det [J; tangent] (_orientation), the sign from
+    the fast path's LU factors where it is taken: det [J; t] has the sign of
+    det [J; previous] there (v = [J; previous]⁻¹ e_n is the cofactor vector c of the last
+    row times 1 / (previous · c), and det [J; w] = w · c)."""
     n = J.shape[1]
     if previous is not None and J.shape[0] == n - 1:
         A = np.vstack([J, previous])
-        e = np.zeros(n)
-        e[-1] = 1.0
-        try:
-            v = np.linalg.solve(A, e)
-        except np.linalg.LinAlgError:
-            v = None
-        if v is not None and np.all(np.isfinite(v)) and np.linalg.norm(v) < 1e6:
-            return v / np.linalg.norm(v)
+        lu, piv, info = lapack().dgetrf(A)
+        if info == 0:
+            e, _ = _unit_and_range(n)
+            v = lapack().dgetrs(lu, piv, e)[0]
+            size = math.sqrt(v @ v)
+            if size < 1e6:  # (False for nan)
+                return v / size, _lu_sign(lu, piv)
     _, s, vt = np.linalg.svd(J, full_matrices=True)
     sv = np.zeros(n)
     sv[:len(s)] = s
@@ -377,29 +339,131 @@ def tangent(J: np.ndarray, previous: Optional[np.ndarray]) -> np.ndarray:
     t = t / np.linalg.norm(t)
     if previous is not None and t @ previous < 0:
         t = -t
-    return t
+    return t, _orientation(J, t)
 
 
-def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 10):
-    """Newton on F = 0, t.(y - y0) = 0 from the predicted point y0; None if it diverges."""
+def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 10,
+            jacobian: bool = False):
+    """Newton on F = 0, t.(y - y0) = 0 from the predicted point y0; None if it diverges.
+    With jacobian, (y, J(y)), J evaluated with F at the last iterate (the walk's tangent
+    needs it), or None."""
     y0 = y.copy()
+    m, n = num.m, num.n
+    rhs = np.empty(m + 1)
+    for _ in range(iterations):
+        f, A = num.FJ(y, extra=1)  # A = [J(y); t]
+        g = t @ (y - y0)
+        if (not m or abs(f).max() < 1e-12) and abs(g) < 1e-12:
+            return (y, A[:m]) if jacobian else y
+        A[m] = t
+        rhs[:m] = f
+        rhs[m] = g
+        np.negative(rhs, out=rhs)
+        try:
+            dy = solve(A, rhs) if m + 1 == n else None
+        except np.linalg.LinAlgError:
+            dy = None
+        if dy is None or not np.isfinite(dy).all():
+            dy = np.linalg.lstsq(A, rhs, rcond=None)[0]
+        y = y + dy
+        if not np.isfinite(y).all():
+            return None
+    f, J = num.FJ(y)
+    if m and not abs(f).max() < RESIDUAL:
+        return None
+    return (y, J) if jacobian else y
+
+
+class _Frozen:
+    """LU factors of [J; t] at a recent point of a walk, reused by the next steps (for a
+    system of more than numeric.LARGE variables, where a factorization costs more than
+    tens of evaluations of F): the corrector takes chord steps with them, F alone per
+    iteration, and the tangent [J(y); t]⁻¹ e_n is refined from them. Where either
+    converges slowly the factors are made anew at the current point; where the chord
+    steps fail the walk takes the Newton corrector. det [J(y); t] has the sign of the
+    factored matrix's M where the refinement converges (the eigenvalues of M⁻¹[J(y); t]
+    are then within 1 of 1)."""
+
+    def __init__(self):
+        self.lu = None
+        self.sign = 0.0
+
+    def factor(self, A: np.ndarray) -> bool:
+        lu, piv, info = lapack().dgetrf(A)
+        if info != 0 or not np.all(np.isfinite(np.diagonal(lu))):
+            self.lu = None
+            return False
+        self.lu = (lu, piv)
+        self.sign = _lu_sign(lu, piv)
+        return True
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return lapack().dgetrs(self.lu[0], self.lu[1], b)[0]
+
+
+def _chord(num: NumericSystem, y0: np.ndarray, t: np.ndarray, frozen: _Frozen,
+           iterations: int = 12) -> Optional[np.ndarray]:
+    """correct() by chord steps with the frozen factors (made at y0 if there are none,
+    and anew once where the residual falls by less than a factor 4 in a step); the same
+    stopping test as correct(). None where it does not converge."""
+    m = num.m
+    if frozen.lu is None:
+        _, A = num.FJ(y0, extra=1)
+        A[m] = t
+        if not frozen.factor(A):
+            return None
+    y = y0.copy()
+    previous = np.inf
+    refreshed = False
     for _ in range(iterations):
         f = num.F(y)
         g = t @ (y - y0)
-        if np.max(np.abs(f), initial=0.0) < 1e-12 and abs(g) < 1e-12:
-            return y
-        A = np.vstack([num.J(y), t])
-        rhs = -np.append(f, g)
-        try:
-            dy = np.linalg.solve(A, rhs) if A.shape[0] == A.shape[1] else None
-        except np.linalg.LinAlgError:
-            dy = None
-        if dy is None or not np.all(np.isfinite(dy)):
-            dy = np.linalg.lstsq(A, rhs, rcond=None)[0]
-        y = y + dy
-        if not np.all(np.isfinite(y)):
+        r = max(np.max(np.abs(f), initial=0.0), abs(g))
+        if not np.isfinite(r):
             return None
-    return y if num.residual(y) < RESIDUAL else None
+        if r < 1e-12:
+            return y
+        if r > 0.25 * previous:
+            if refreshed:
+                return None
+            _, A = num.FJ(y, extra=1)
+            A[m] = t
+            if not frozen.factor(A):
+                return None
+            refreshed = True
+        y = y - frozen.solve(np.append(f, g))
+        previous = r
+    return None
+
+
+def _frozen_tangent(J: np.ndarray, t: np.ndarray, frozen: _Frozen) -> tuple[np.ndarray, float]:
+    """_tangent_sign(J, t) from the frozen factors M: [J; t] v = e_n by three steps of
+    iterative refinement, kept where the residuals fall by a factor 10 a step (M⁻¹[J; t]
+    near the identity: det [J; t] has M's sign) to 1e-6 of v (the tangent good to about
+    1e-6 times the condition number, enough to predict and to orient); else the factors
+    are made anew from [J; t] and the tangent is exact."""
+    n = J.shape[1]
+    A = np.vstack([J, t])
+    e = np.zeros(n)
+    e[-1] = 1.0
+    if frozen.lu is not None:
+        v = frozen.solve(e)
+        first = last = np.linalg.norm(e - A @ v)
+        for _ in range(3):
+            r = e - A @ v
+            last = np.linalg.norm(r)
+            v = v + frozen.solve(r)
+        r = np.linalg.norm(e - A @ v)
+        size = np.linalg.norm(v)
+        if np.isfinite(r) and r <= 0.1 * last and last <= 0.1 * first and \
+                r <= 1e-6 * size and size < 1e6:
+            return v / size, frozen.sign
+    if frozen.factor(A):
+        v = frozen.solve(e)
+        if np.all(np.isfinite(v)) and np.linalg.norm(v) < 1e6:
+            return v / np.linalg.norm(v), frozen.sign
+    frozen.lu = None
+    return _tangent_sign(J, t)
 
 
 class _Traced:
@@ -440,15 +504,28 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
     step = top
     hits = 0
     sign = _orientation(num.J(x0), t0)
+    frozen = _Frozen() if num.n > LARGE else None
     for _ in range(max_steps):
-        y = correct(num, x + step * t, t)
-        if y is not None and np.linalg.norm(y - x) > h:  # strongly curved: shorter step
-            step *= 0.9 * h / np.linalg.norm(y - x)
-            continue
+        y = Jy = None
+        if frozen is not None:
+            y = _chord(num, x + step * t, t, frozen)
+        if y is None:
+            corrected = correct(num, x + step * t, t, jacobian=True)
+            y, Jy = corrected if corrected is not None else (None, None)
+            if frozen is not None:
+                frozen.lu = None
+        if y is not None:
+            d = y - x
+            chord = math.sqrt(d @ d)
+            if chord > h:  # strongly curved: shorter step
+                step *= 0.9 * h / chord
+                continue
         ok = y is not None
         if ok:
-            Jy = num.J(y)
-            t_new = tangent(Jy, t)
+            if frozen is not None:
+                t_new, new_sign = _frozen_tangent(num.J(y) if Jy is None else Jy, t, frozen)
+            else:
+                t_new, new_sign = _tangent_sign(Jy, t)
             ok = t_new @ t > 0.5  # no jump to another branch
         if not ok:
             step /= 2
@@ -484,7 +561,6 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
         else:
             hits = 0
         if crossings is not None:
-            new_sign = _orientation(Jy, t_new)
             if new_sign * sign < 0:
                 crossings.append((x, t))
             sign = new_sign or sign
@@ -545,8 +621,8 @@ def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> 
     """Points on the other branches through a crossing just after x (walking along t).
 
     Near a simple crossing the Jacobian has a second small singular value; its right
-    singular vector v, with t, spans the tangents of both branches. Predict at distance
-    3h from the crossing in directions of that plane, and project by Newton."""
+    singular vector v, with t, spans the tangents of both branches. Predict at distances
+    3h, 6h and 12h from the crossing in directions of that plane, and project by Newton."""
     y = correct(num, x + 0.5 * h * t, t)
     centre = y if y is not None else x
     _, _, vt = np.linalg.svd(num.J(centre), full_matrices=True)
@@ -558,15 +634,15 @@ def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> 
     if np.linalg.norm(v) < 1e-9:
         return []
     v = v / np.linalg.norm(v)
-    out = []
-    for angle in np.linspace(0, np.pi, 7)[1:-1]:
-        d = np.cos(angle) * t + np.sin(angle) * v
-        for sgn in (1.0, -1.0):
-            with np.errstate(all="ignore"):
-                z = _accept(num, newton_polish(num, centre + sgn * 3 * h * d, 10))
-            if z is not None:
-                out.append(z)
-    return out
+    # at 3h, and at 6h and 12h too: where the branches meet at a small angle, the points
+    # 3h out on the other one are within h of the curve walked, and the caller drops them
+    # (the 3-RPS lost two short curves so, which a chance seed had found)
+    starts = [centre + sgn * r * h * (np.cos(angle) * t + np.sin(angle) * v)
+              for r in (3, 6, 12) for angle in np.linspace(0, np.pi, 7)[1:-1]
+              for sgn in (1.0, -1.0)]
+    with np.errstate(all="ignore"):  # Newton from all of them at once
+        polished = newton_polish_many(num, np.array(starts), 10)
+    return [z for z in (accept(num, y) for y in polished) if z is not None]
 
 
 def end_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> list:
@@ -583,7 +659,7 @@ def end_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> lis
                        | (np.abs(x[mult] - num.hi[mult]) < 1e-6)):
         y = x.copy()
         y[mult] = -y[mult]
-        z = _accept(num, y)
+        z = accept(num, y)
         if z is not None:
             out.append(z)
     _, _, vt = np.linalg.svd(num.J(x), full_matrices=True)
@@ -592,13 +668,11 @@ def end_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> lis
     if np.linalg.norm(v) < 1e-9:
         return out
     v = v / np.linalg.norm(v)
-    for angle in np.pi / 4 * np.array([1, 2, 3, 5, 6, 7]):  # not +-t: the curve itself
-        d = np.cos(angle) * t + np.sin(angle) * v
-        with np.errstate(all="ignore"):
-            z = _accept(num, newton_polish(num, x + 3 * h * d, 10))
-        if z is not None:
-            out.append(z)
-    return out
+    starts = [x + 3 * h * (np.cos(angle) * t + np.sin(angle) * v)  # not +-t: the curve
+              for angle in np.pi / 4 * np.array([1, 2, 3, 5, 6, 7])]
+    with np.errstate(all="ignore"):  # Newton from all of them at once
+        polished = newton_polish_many(num, np.array(starts), 10)
+    return out + [z for z in (accept(num, y) for y in polished) if z is not None]
 
 
 # ----------------------------------------------------------------- faces
@@ -623,6 +697,11 @@ class _Section:
 
     def J(self, x: np.ndarray) -> np.ndarray:
         return np.vstack([self.num.J(x), self.a])
+
+    def FJ(self, x: np.ndarray, extra: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        f, jac = self.num.FJ(x, extra + 1)
+        jac[self.num.m] = self.a
+        return np.append(f, self.a @ x - self.b), jac
 
     def inside(self, x: np.ndarray, tol: float = 1e-9) -> bool:
         return self.num.inside(x, tol)
@@ -788,6 +867,34 @@ def components(num: NumericSystem, pieces: list, radius: float,
     return [order.setdefault(int(r), len(order)) for r in raw]
 
 
+def follow(num: NumericSystem, x: np.ndarray, step: float, traced: _Traced,
+           stops: Optional[Counter] = None) -> list[np.ndarray]:
+    """The curve through x (a point of local dimension 1 not on a traced curve), then the
+    curves that meet it: the branches through its crossings (branch_seeds) and through
+    the points where it leaves the ranges (end_seeds), and theirs in turn. Each curve is
+    added to traced; the curves in the order they were walked."""
+    out: list = []
+    queue = [x]
+    while queue:  # the seed's curve, then the branches crossing it
+        x = queue.pop()
+        if traced.near(x, step) or local_dimension(num, x) != 1:
+            continue
+        crossings: list = []
+        ends: list = []
+        curve, why = trace_curve(num, x, step, traced, crossings=crossings, ends=ends)
+        if stops is not None:
+            stops.update(why)
+        out.append(curve)
+        traced.add(curve)
+        for xc, tc in crossings:
+            queue.extend(z for z in branch_seeds(num, xc, tc, step)
+                         if not traced.near(z, step))
+        for xe, te in ends:
+            queue.extend(z for z in end_seeds(num, xe, te, step)
+                         if not traced.near(z, step))
+    return out
+
+
 # ------------------------------------------------------------------ main
 def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int = 0,
           progress: Optional[Callable] = None) -> TraceResult:
@@ -812,6 +919,10 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     plain = [0, 0]  # projections of the random point itself: tries, successes
     squares = [0, 0]  # of which by least_squares
 
+    # least_squares' subproblems: by SVD for a small system (0.1 ms at 25 variables, and
+    # fewer iterations), by LSMR for a large one (2 ms less per iteration at 109x110)
+    solver = "lsmr"
+
     def pays(record) -> bool:
         return record[0] < 40 or record[1] * 20 >= record[0]
 
@@ -829,26 +940,19 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
             surface_seeds.append(x)
         if dimension != 1 or d != 1 or traced.near(x, step):
             return
-        queue = [x]
-        while queue:  # the seed's curve, then the branches crossing it
-            x = queue.pop()
-            if traced.near(x, step) or local_dimension(num, x) != 1:
-                continue
-            crossings: list = []
-            ends: list = []
-            curve, why = trace_curve(num, x, step, traced, crossings=crossings, ends=ends)
-            stops.update(why)
-            pieces.append(curve)
-            traced.add(curve)
-            for xc, tc in crossings:
-                queue.extend(z for z in branch_seeds(num, xc, tc, step)
-                             if not traced.near(z, step))
-            for xe, te in ends:
-                queue.extend(z for z in end_seeds(num, xe, te, step)
-                             if not traced.near(z, step))
+        pieces.extend(follow(num, x, step, traced, stops))
+
+    starts = num.lo + rng.random((n_seeds, num.n)) * span  # the stream of one at a time
+    projected: dict[int, Optional[np.ndarray]] = {}  # Newton from the start, 20 at once
+
+    def newton_from(i: int) -> Optional[np.ndarray]:
+        if i not in projected:
+            chunk = range(i, min(i + 20, n_seeds))
+            projected.update(zip(chunk, project_many(num, starts[chunk.start:chunk.stop])))
+        return projected.pop(i)
 
     for i in range(n_seeds):
-        x0 = num.lo + rng.random(num.n) * span
+        x0 = starts[i].copy()
         # Two ways from each random point. The projection of the point itself, as before
         # the two-stage seed (Newton, and least_squares while fewer than 10 of its seeds
         # have converged), its curves traced at once; where it fails, the two-stage seed
@@ -862,10 +966,10 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
         before = len(converged)
         if pays(plain):
             lsq = plain[1] + squares[1] < 10 and pays(squares)
-            y = project(num, x0, fallback=False)
+            y = newton_from(i)
             plain[0] += 1
             if y is None and lsq:
-                y = project(num, x0, fallback=True, tr_solver="lsmr")
+                y = project(num, x0, fallback=True, tr_solver=solver, newton=False)
                 squares[0] += 1
                 squares[1] += y is not None
             elif y is not None:
