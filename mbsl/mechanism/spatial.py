@@ -9,9 +9,14 @@ variables ``B_ux … B_wz`` named after the class's first body B:
   variables: exactly SO(3) (w = u × v makes det R = +1; never RᵀR = I with
   det R = 1, never nine equations for three freedoms);
 - **through a revolute joint** J with axis a (in the first body's frame):
-  R₂ = R₁·Rot(a, J), so each axis of the child is linear in the parent's axes
-  with coefficients linear in J's cosine and sine (nine defining equations of
-  degree 2, and J's circle);
+  R₂ = R₁·Rot(a, J), written out as expressions (a *layer* frame: no variables,
+  no equations, J's circle). Where the parent itself turns about a parallel
+  axis, the child joins its layer: R₂ = R(anchor)·Rot(a, φ₂) with φ₂ the
+  child's own angle about the common axis (its circle), J = φ₂ − φ₁ a
+  difference; or, where J must be a variable, φ₂ defined from φ₁ and J by two
+  product equations. A layer frame of degree 2 is written as nine variables
+  with nine defining equations of degree 2 where a product would multiply it
+  again (``need_low``);
 - **through a universal joint** J with axes A1 (first body) and A2 (second):
   R₂ = R₁·Rot(A1, J_1)·Rot(A2, J_2), through the joint's cross frame M =
   R₁·Rot(A1, J_1) (nine more variables, ``J_ux … J_wz``) so no equation has a
