@@ -61,6 +61,13 @@ CASES = (
     Case("three_r_joints", EXAMPLES / "three_r_joints.mbs", EXAMPLES / "three_r.mbs", 0.05),
     # the spatial elbow arm on its section P.z = 0.5, against issue 16's 15 variables
     Case("elbow_arm", EXAMPLES / "elbow_arm.mbs", BENCH / "twins" / "elbow_arm_eq.mbs", 0.1),
+    # the rotary Delta with its arm limits, singular w.r.t. the arms, against its rods'
+    # equations by hand
+    Case("rotary_delta", EXAMPLES / "rotary_delta.mbs", BENCH / "twins" / "rotary_delta_eq.mbs",
+         0.05),
+    # the linear Delta, singular w.r.t. the sliders, against its rods' equations by hand
+    Case("linear_delta", EXAMPLES / "linear_delta.mbs", BENCH / "twins" / "linear_delta_eq.mbs",
+         0.05),
     # the five-bar by its joints, singular w.r.t. the inputs, against five_bar.mbs
     Case("five_bar_joints", EXAMPLES / "five_bar_joints.mbs", EXAMPLES / "five_bar.mbs", 0.1),
 )

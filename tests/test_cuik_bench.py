@@ -51,6 +51,19 @@ def test_elbow_twins_have_the_mechanisms_singular_set(elbow, twin):
     assert np.allclose(points[:, 2], 0.5)  # the section
 
 
+@pytest.mark.parametrize("name, height", [("rotary_delta", -0.9), ("linear_delta", 1.0)])
+def test_delta_twins_have_the_mechanisms_singular_set(name, height):
+    """benchmarks/twins/NAME_eq.mbs (the rods' equations by hand; the rotary arm's cos^2 +
+    sin^2 taken as 1) traces the example's set: each point within a step of the other's."""
+    ours = _traced_p(EXAMPLES / f"{name}.mbs")
+    twin = _traced_p(BENCH / "twins" / f"{name}_eq.mbs")
+    assert len(ours) > 200 and len(twin) > 200
+    to_ours, _ = cKDTree(ours).query(twin, p=np.inf)
+    to_twin, _ = cKDTree(twin).query(ours, p=np.inf)
+    assert to_ours.max() < STEP and to_twin.max() < STEP, (to_ours.max(), to_twin.max())
+    assert np.allclose(twin[:, 2], height)
+
+
 def _bench(*args, env=None):
     return subprocess.run([sys.executable, str(BENCH / "bench_cuik.py"), *args], cwd=ROOT,
                           capture_output=True, text=True, env=env, timeout=300)
