@@ -83,7 +83,6 @@ class _Polynomials:
             return monomials.setdefault(key, len(monomials))
 
         f_mon, f_coef, f_count = [], [], []
-        entry: dict = {}
         j_terms: dict = {}
         for r, eq in enumerate(terms):
             f_count.append(len(eq))
@@ -420,27 +419,39 @@ def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
     """The minimum-norm solution of jac·dx = -f: by the normal equations
     dx = -jacᵀ (jac jacᵀ)⁻¹ f (a 109×110 system: 0.26 ms, against 2.0 ms for the SVD of
     lstsq), checked by its residual; where jac is rank-deficient or ill-conditioned (a
-    crossing of branches, a point of the boundary) the SVD's least-squares step."""
+    crossing of branches, a point of the boundary) the SVD's least-squares step. jac may be
+    a scipy sparse matrix (a large system's: J Jᵀ from it costs less than the dense
+    product); the solves are dense."""
+    sparse = hasattr(jac, "toarray")
     m, n = jac.shape
     if 0 < m <= n:
         try:
-            dx = -jac.T @ solve(jac @ jac.T, f)
+            normal = jac @ jac.T
+            dx = -(jac.T @ solve(normal.toarray() if sparse else normal, f))
         except np.linalg.LinAlgError:
             dx = None
         if dx is not None and np.all(np.isfinite(dx)) and \
                 np.linalg.norm(jac @ dx + f) <= 1e-6 * (np.linalg.norm(f) + 1e-300):
             return dx
-    return np.linalg.lstsq(jac, -f, rcond=None)[0]
+    return np.linalg.lstsq(jac.toarray() if sparse else jac, -f, rcond=None)[0]
 
 
 def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
-                  clip: bool = False) -> np.ndarray:
+                  clip: bool = False, sparse: bool = False) -> np.ndarray:
     """Minimum-norm Newton steps (Gauss-Newton on an under-determined system); with clip,
-    each iterate is projected on the ranges (a bounded Gauss-Newton)."""
+    each iterate is projected on the ranges (a bounded Gauss-Newton). With sparse (a large
+    system), J is the sparse one, evaluated only where F is not yet small (on the 6-UPS the
+    dense J Jᵀ cost more than the solve)."""
     for _ in range(iterations):
-        f, jac = num.FJ(x)
-        if np.max(np.abs(f), initial=0.0) < 1e-14:
-            break
+        if sparse:
+            f = num.F(x)
+            if np.max(np.abs(f), initial=0.0) < 1e-14:
+                break
+            jac = num.J_sparse(x)
+        else:
+            f, jac = num.FJ(x)
+            if np.max(np.abs(f), initial=0.0) < 1e-14:
+                break
         dx = min_norm_step(jac, f)
         x = x + dx
         if clip:
@@ -459,7 +470,7 @@ def newton_polish_many(num: NumericSystem, X: np.ndarray, iterations: int = 8,
     cost one at a time."""
     X = np.array(X, dtype=float)
     if num.n > LARGE and hasattr(num, "J_sparse"):
-        return np.array([_newton_polish_sparse(num, x, iterations, clip)
+        return np.array([newton_polish(num, x, iterations, clip, sparse=True)
                          for x in X]).reshape(X.shape)
     if len(X) < 2 or not hasattr(num, "FJ_many"):
         return np.array([newton_polish(num, x, iterations, clip) for x in X]).reshape(X.shape)
@@ -496,36 +507,6 @@ def newton_polish_many(num: NumericSystem, X: np.ndarray, iterations: int = 8,
         moving = np.max(np.abs(dx), axis=1) >= 1e-15
         active = active[finite & moving]
     return X
-
-
-def _newton_polish_sparse(num: NumericSystem, x: np.ndarray, iterations: int,
-                          clip: bool) -> np.ndarray:
-    """newton_polish for a large system: J J^T of the normal equations from the sparse J
-    (on the 6-UPS its dense product cost more than the solve)."""
-    for _ in range(iterations):
-        f = num.F(x)
-        if np.max(np.abs(f), initial=0.0) < 1e-14:
-            break
-        js = num.J_sparse(x)
-        dx = None
-        if 0 < num.m <= num.n:
-            try:
-                dx = -(js.T @ solve((js @ js.T).toarray(), f))
-            except np.linalg.LinAlgError:
-                dx = None
-            if dx is not None and not (np.all(np.isfinite(dx)) and np.linalg.norm(js @ dx + f)
-                                       <= 1e-6 * (np.linalg.norm(f) + 1e-300)):
-                dx = None
-        if dx is None:
-            dx = np.linalg.lstsq(js.toarray(), -f, rcond=None)[0]
-        x = x + dx
-        if clip:
-            x = np.clip(x, num.lo, num.hi)
-        if not np.all(np.isfinite(x)):
-            break
-        if np.max(np.abs(dx)) < 1e-15:
-            break
-    return x
 
 
 def project_many(num: NumericSystem, X0: np.ndarray) -> list:
