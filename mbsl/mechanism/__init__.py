@@ -73,10 +73,10 @@ class Mechanism:
         import numpy as np
         exprs = [(self.quantities[name].expr, value) for name, value in joints.items()]
         symbols = sorted({s for e, _ in exprs for s in e.free_symbols}, key=lambda s: s.name)
-        a = np.array([[float(e.coeff(s)) for s in symbols] for e, _ in exprs])
-        b = np.array([float(v) for _, v in exprs])
         if not symbols:
             return {}
+        a = np.array([[float(e.coeff(s)) for s in symbols] for e, _ in exprs])
+        b = np.array([float(v) for _, v in exprs])
         x, _, rank, _ = np.linalg.lstsq(a, b, rcond=None)
         if rank < len(symbols):
             raise ValueError("the given joint angles do not determine every angle: "

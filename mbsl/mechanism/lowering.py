@@ -294,9 +294,8 @@ class Lowering:
                     # (of length r) turns in the plane across a, ±r·sqrt(1 - a_i²) in axis i
                     along = sum(fk * ak for fk, ak in zip(f, axis))
                     r = math.sqrt(max(0.0, radius * radius - along * along))
-                    out = [b + _product(k, Interval(along * ak - r * math.sqrt(max(0.0, 1 - ak * ak)),
-                                                    along * ak + r * math.sqrt(max(0.0, 1 - ak * ak))))
-                           for b, ak in zip(out, axis)]
+                    out = [b + _product(k, Interval(along * ak, along * ak).widen(
+                               r * math.sqrt(max(0.0, 1 - ak * ak)))) for b, ak in zip(out, axis)]
         return tuple(out)
 
     # ------------------------------------------------------------- ranges

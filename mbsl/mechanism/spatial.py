@@ -229,16 +229,13 @@ class SpatialLowering(Lowering):
             phi = sign * sympy.Symbol(j.name)
         self.frames[child] = Frame("layer", None, j.name, parent, sign, origin, None, anchor,
                                    layer_axis, phi, cs, self.frames[anchor].degree + 1)
-        self.layers.append(child)
-        self.layer_exprs(child)
+        self.layers.append(child)  # its expressions: settle, once the anchors are final
 
     def layer_exprs(self, cls: str):
         f = self.frames[cls]
         anchor = self.frames[f.anchor]
-        rot = rotation(f.axis, *f.cs)
-        cols = anchor.columns()
-        f.exprs = [[expand(sum(rot[i, k] * cols[i][x] for i in range(3))) for x in range(3)]
-                   for k in range(3)]
+        f.exprs = [[expand(e) for e in axis]
+                   for axis in turned_columns(anchor.columns(), rotation(f.axis, *f.cs))]
         f.degree = 1 if f.names is not None else anchor.degree + 1
 
     def need_low(self, cls: str, names: bool = False):
@@ -449,8 +446,7 @@ class SpatialLowering(Lowering):
                 first, second = ((rotation(a1, c1, s1), rotation(a2, c2, s2)) if f.sign == 1
                                  else (rotation(a2, c2, -s2), rotation(a1, c1, -s1)))
                 if m_names is None:
-                    m_cols = [[sum(first[i, k] * parent[i][x] for i in range(3))
-                               for x in range(3)] for k in range(3)]
+                    m_cols = turned_columns(parent, first)
                 else:
                     self.define_frame(m_names, parent, first, cross_origin)
                     m_cols = [[sympy.Symbol(n) for n in axis] for axis in m_names]
@@ -458,9 +454,7 @@ class SpatialLowering(Lowering):
 
     def define_frame(self, names, parent_cols, rot, origin: Origin):
         """child axis k = R_parent · rot e_k: nine equations of degree 2."""
-        for k, axis in enumerate(names):
-            r = [rot[i, k] for i in range(3)]
-            value = [sum(r[i] * parent_cols[i][x] for i in range(3)) for x in range(3)]
+        for axis, value in zip(names, turned_columns(parent_cols, rot)):
             for n, e, x in zip(axis, value, "xyz"):
                 self.eq(sympy.Symbol(n) - e, origin, f"{n}")
 
@@ -566,11 +560,16 @@ def _parallel(a, b) -> int:
     """+1 or -1 where the unit vectors a and b are equal or opposite (exactly), else 0."""
     if b is None:
         return 0
-    if any(abs(float(x)) > 1e-12 for x in cross(a, b)):
-        return 0
-    if any(sympy.simplify(x) != 0 for x in cross(a, b)):
+    c = cross(a, b)
+    if any(abs(float(x)) > 1e-12 for x in c) or any(sympy.simplify(x) != 0 for x in c):
         return 0
     return 1 if float(dot(a, b)) > 0 else -1
+
+
+def turned_columns(cols, rot) -> list:
+    """The axes of R·rot for R given by its axes (columns): axis k is Σ_i rot[i, k]·axis i."""
+    return [[sum(rot[i, k] * cols[i][x] for i in range(3)) for x in range(3)]
+            for k in range(3)]
 
 
 def rotation_of(factors) -> sympy.Matrix:
