@@ -27,7 +27,7 @@ from typing import Callable, Optional
 
 import sympy
 
-from ..algebra import expand, real_value
+from ..algebra import expand, real_value, reduce_unit_norms
 from ..errors import MbslError, Note
 from ..ir import Angle, Equation, Origin, Variable
 from .model import GROUND, Joint, Model
@@ -544,12 +544,24 @@ class Lowering:
             elif j.kind in ("leg", "rod"):
                 p, q = self.coords(self.world(j.first)), self.coords(self.world(j.second))
                 length = sympy.Symbol(j.name) if j.kind == "leg" else j.length
-                self.eq(sum((a - b) ** 2 for a, b in zip(p, q)) - length ** 2,
-                        self.distance_origin(j), "distance", j)
+                # |R·b|² = |b|²: the squared norms of turned vectors taken whole (fewer
+                # terms, lower degree; the same zeros and rank on the configuration space)
+                pairs, frames = self.unit_relations()
+                square = reduce_unit_norms(expand(sum((a - b) ** 2 for a, b in zip(p, q))),
+                                           pairs, frames, self.values)
+                self.eq(square - length ** 2, self.distance_origin(j), "distance", j)
             self.joint_equations(j)
 
     def emit_rotation_equations(self):
         raise NotImplementedError
+
+    def unit_relations(self):
+        """(cos, sin) variable pairs and frames (three columns of variables) whose unit
+        norms (and orthogonality) the rows of Φ imply: what ``reduce_unit_norms`` may use."""
+        names = {v.name for v in self.variables}
+        pairs = [(sympy.Symbol(a.cos), sympy.Symbol(a.sin)) for a in self.angles
+                 if a.cos in names and a.sin in names]
+        return pairs, []
 
     def close_orientation(self, joint: Joint, origin: Origin):
         """The orientation part of a loop-closing joint (the geometry's)."""

@@ -200,9 +200,9 @@ def residual(q):
     xi8 = q[..., 22]
     xi9 = q[..., 23]
     out = np.empty(q.shape[:-1] + (23,), dtype=q.dtype)
-    out[..., 0] = P_x**2 - 2*np.cos(a1)*la*P_x*c_q1 + P_y**2 - 2*np.sin(a1)*la*P_y*c_q1 + P_z**2 + 2*np.sin(a1)**2*la*P_z*s_q1 + 2*np.cos(a1)**2*la*P_z*s_q1 + np.sin(a1)**2*la**2*c_q1**2 + np.cos(a1)**2*la**2*c_q1**2 + np.sin(a1)**4*la**2*s_q1**2 + np.cos(a1)**4*la**2*s_q1**2 + 2*np.cos(a1)**2*np.sin(a1)**2*la**2*s_q1**2 - 2*np.cos(a1)*R*P_x + 2*np.cos(a1)*r*P_x - 2*np.sin(a1)*R*P_y + 2*np.sin(a1)*r*P_y + 2*np.sin(a1)**2*R*la*c_q1 + 2*np.cos(a1)**2*R*la*c_q1 - 2*np.sin(a1)**2*la*r*c_q1 - 2*np.cos(a1)**2*la*r*c_q1 - lb**2 + np.sin(a1)**2*R**2 + np.cos(a1)**2*R**2 + np.sin(a1)**2*r**2 + np.cos(a1)**2*r**2 - 2*np.sin(a1)**2*R*r - 2*np.cos(a1)**2*R*r
-    out[..., 1] = P_x**2 - 2*np.cos(a2)*la*P_x*c_q2 + P_y**2 - 2*np.sin(a2)*la*P_y*c_q2 + P_z**2 + 2*np.sin(a2)**2*la*P_z*s_q2 + 2*np.cos(a2)**2*la*P_z*s_q2 + np.sin(a2)**2*la**2*c_q2**2 + np.cos(a2)**2*la**2*c_q2**2 + np.sin(a2)**4*la**2*s_q2**2 + np.cos(a2)**4*la**2*s_q2**2 + 2*np.cos(a2)**2*np.sin(a2)**2*la**2*s_q2**2 - 2*np.cos(a2)*R*P_x + 2*np.cos(a2)*r*P_x - 2*np.sin(a2)*R*P_y + 2*np.sin(a2)*r*P_y + 2*np.sin(a2)**2*R*la*c_q2 + 2*np.cos(a2)**2*R*la*c_q2 - 2*np.sin(a2)**2*la*r*c_q2 - 2*np.cos(a2)**2*la*r*c_q2 - lb**2 + np.sin(a2)**2*R**2 + np.cos(a2)**2*R**2 + np.sin(a2)**2*r**2 + np.cos(a2)**2*r**2 - 2*np.sin(a2)**2*R*r - 2*np.cos(a2)**2*R*r
-    out[..., 2] = P_x**2 - 2*np.cos(a3)*la*P_x*c_q3 + P_y**2 - 2*np.sin(a3)*la*P_y*c_q3 + P_z**2 + 2*np.sin(a3)**2*la*P_z*s_q3 + 2*np.cos(a3)**2*la*P_z*s_q3 + np.sin(a3)**2*la**2*c_q3**2 + np.cos(a3)**2*la**2*c_q3**2 + np.sin(a3)**4*la**2*s_q3**2 + np.cos(a3)**4*la**2*s_q3**2 + 2*np.cos(a3)**2*np.sin(a3)**2*la**2*s_q3**2 - 2*np.cos(a3)*R*P_x + 2*np.cos(a3)*r*P_x - 2*np.sin(a3)*R*P_y + 2*np.sin(a3)*r*P_y + 2*np.sin(a3)**2*R*la*c_q3 + 2*np.cos(a3)**2*R*la*c_q3 - 2*np.sin(a3)**2*la*r*c_q3 - 2*np.cos(a3)**2*la*r*c_q3 - lb**2 + np.sin(a3)**2*R**2 + np.cos(a3)**2*R**2 + np.sin(a3)**2*r**2 + np.cos(a3)**2*r**2 - 2*np.sin(a3)**2*R*r - 2*np.cos(a3)**2*R*r
+    out[..., 0] = P_x**2 - 2*np.cos(a1)*la*P_x*c_q1 + P_y**2 - 2*np.sin(a1)*la*P_y*c_q1 + P_z**2 + 2*np.sin(a1)**2*la*P_z*s_q1 + 2*np.cos(a1)**2*la*P_z*s_q1 - 2*np.cos(a1)*R*P_x + 2*np.cos(a1)*r*P_x - 2*np.sin(a1)*R*P_y + 2*np.sin(a1)*r*P_y + 2*np.sin(a1)**2*R*la*c_q1 + 2*np.cos(a1)**2*R*la*c_q1 - 2*np.sin(a1)**2*la*r*c_q1 - 2*np.cos(a1)**2*la*r*c_q1 - lb**2 + np.sin(a1)**2*R**2 + np.cos(a1)**2*R**2 + np.sin(a1)**2*la**2 + np.cos(a1)**2*la**2 + np.sin(a1)**2*r**2 + np.cos(a1)**2*r**2 - 2*np.sin(a1)**2*R*r - 2*np.cos(a1)**2*R*r
+    out[..., 1] = P_x**2 - 2*np.cos(a2)*la*P_x*c_q2 + P_y**2 - 2*np.sin(a2)*la*P_y*c_q2 + P_z**2 + 2*np.sin(a2)**2*la*P_z*s_q2 + 2*np.cos(a2)**2*la*P_z*s_q2 - 2*np.cos(a2)*R*P_x + 2*np.cos(a2)*r*P_x - 2*np.sin(a2)*R*P_y + 2*np.sin(a2)*r*P_y + 2*np.sin(a2)**2*R*la*c_q2 + 2*np.cos(a2)**2*R*la*c_q2 - 2*np.sin(a2)**2*la*r*c_q2 - 2*np.cos(a2)**2*la*r*c_q2 - lb**2 + np.sin(a2)**2*R**2 + np.cos(a2)**2*R**2 + np.sin(a2)**2*la**2 + np.cos(a2)**2*la**2 + np.sin(a2)**2*r**2 + np.cos(a2)**2*r**2 - 2*np.sin(a2)**2*R*r - 2*np.cos(a2)**2*R*r
+    out[..., 2] = P_x**2 - 2*np.cos(a3)*la*P_x*c_q3 + P_y**2 - 2*np.sin(a3)*la*P_y*c_q3 + P_z**2 + 2*np.sin(a3)**2*la*P_z*s_q3 + 2*np.cos(a3)**2*la*P_z*s_q3 - 2*np.cos(a3)*R*P_x + 2*np.cos(a3)*r*P_x - 2*np.sin(a3)*R*P_y + 2*np.sin(a3)*r*P_y + 2*np.sin(a3)**2*R*la*c_q3 + 2*np.cos(a3)**2*R*la*c_q3 - 2*np.sin(a3)**2*la*r*c_q3 - 2*np.cos(a3)**2*la*r*c_q3 - lb**2 + np.sin(a3)**2*R**2 + np.cos(a3)**2*R**2 + np.sin(a3)**2*la**2 + np.cos(a3)**2*la**2 + np.sin(a3)**2*r**2 + np.cos(a3)**2*r**2 - 2*np.sin(a3)**2*R*r - 2*np.cos(a3)**2*R*r
     out[..., 3] = c_q1**2 + s_q1**2 - 1
     out[..., 4] = c_q2**2 + s_q2**2 - 1
     out[..., 5] = c_q3**2 + s_q3**2 - 1
@@ -260,18 +260,18 @@ def jacobian(q):
     out[..., 0, 0] = 2*P_x - 2*np.cos(a1)*la*c_q1 - 2*np.cos(a1)*R + 2*np.cos(a1)*r
     out[..., 0, 1] = 2*P_y - 2*np.sin(a1)*la*c_q1 - 2*np.sin(a1)*R + 2*np.sin(a1)*r
     out[..., 0, 2] = 2*P_z + 2*np.sin(a1)**2*la*s_q1 + 2*np.cos(a1)**2*la*s_q1
-    out[..., 0, 3] = -2*np.cos(a1)*la*P_x - 2*np.sin(a1)*la*P_y + 2*np.sin(a1)**2*la**2*c_q1 + 2*np.cos(a1)**2*la**2*c_q1 + 2*np.sin(a1)**2*R*la + 2*np.cos(a1)**2*R*la - 2*np.sin(a1)**2*la*r - 2*np.cos(a1)**2*la*r
-    out[..., 0, 4] = 2*np.sin(a1)**2*la*P_z + 2*np.cos(a1)**2*la*P_z + 2*np.sin(a1)**4*la**2*s_q1 + 2*np.cos(a1)**4*la**2*s_q1 + 4*np.cos(a1)**2*np.sin(a1)**2*la**2*s_q1
+    out[..., 0, 3] = -2*np.cos(a1)*la*P_x - 2*np.sin(a1)*la*P_y + 2*np.sin(a1)**2*R*la + 2*np.cos(a1)**2*R*la - 2*np.sin(a1)**2*la*r - 2*np.cos(a1)**2*la*r
+    out[..., 0, 4] = 2*np.sin(a1)**2*la*P_z + 2*np.cos(a1)**2*la*P_z
     out[..., 1, 0] = 2*P_x - 2*np.cos(a2)*la*c_q2 - 2*np.cos(a2)*R + 2*np.cos(a2)*r
     out[..., 1, 1] = 2*P_y - 2*np.sin(a2)*la*c_q2 - 2*np.sin(a2)*R + 2*np.sin(a2)*r
     out[..., 1, 2] = 2*P_z + 2*np.sin(a2)**2*la*s_q2 + 2*np.cos(a2)**2*la*s_q2
-    out[..., 1, 5] = -2*np.cos(a2)*la*P_x - 2*np.sin(a2)*la*P_y + 2*np.sin(a2)**2*la**2*c_q2 + 2*np.cos(a2)**2*la**2*c_q2 + 2*np.sin(a2)**2*R*la + 2*np.cos(a2)**2*R*la - 2*np.sin(a2)**2*la*r - 2*np.cos(a2)**2*la*r
-    out[..., 1, 6] = 2*np.sin(a2)**2*la*P_z + 2*np.cos(a2)**2*la*P_z + 2*np.sin(a2)**4*la**2*s_q2 + 2*np.cos(a2)**4*la**2*s_q2 + 4*np.cos(a2)**2*np.sin(a2)**2*la**2*s_q2
+    out[..., 1, 5] = -2*np.cos(a2)*la*P_x - 2*np.sin(a2)*la*P_y + 2*np.sin(a2)**2*R*la + 2*np.cos(a2)**2*R*la - 2*np.sin(a2)**2*la*r - 2*np.cos(a2)**2*la*r
+    out[..., 1, 6] = 2*np.sin(a2)**2*la*P_z + 2*np.cos(a2)**2*la*P_z
     out[..., 2, 0] = 2*P_x - 2*np.cos(a3)*la*c_q3 - 2*np.cos(a3)*R + 2*np.cos(a3)*r
     out[..., 2, 1] = 2*P_y - 2*np.sin(a3)*la*c_q3 - 2*np.sin(a3)*R + 2*np.sin(a3)*r
     out[..., 2, 2] = 2*P_z + 2*np.sin(a3)**2*la*s_q3 + 2*np.cos(a3)**2*la*s_q3
-    out[..., 2, 7] = -2*np.cos(a3)*la*P_x - 2*np.sin(a3)*la*P_y + 2*np.sin(a3)**2*la**2*c_q3 + 2*np.cos(a3)**2*la**2*c_q3 + 2*np.sin(a3)**2*R*la + 2*np.cos(a3)**2*R*la - 2*np.sin(a3)**2*la*r - 2*np.cos(a3)**2*la*r
-    out[..., 2, 8] = 2*np.sin(a3)**2*la*P_z + 2*np.cos(a3)**2*la*P_z + 2*np.sin(a3)**4*la**2*s_q3 + 2*np.cos(a3)**4*la**2*s_q3 + 4*np.cos(a3)**2*np.sin(a3)**2*la**2*s_q3
+    out[..., 2, 7] = -2*np.cos(a3)*la*P_x - 2*np.sin(a3)*la*P_y + 2*np.sin(a3)**2*R*la + 2*np.cos(a3)**2*R*la - 2*np.sin(a3)**2*la*r - 2*np.cos(a3)**2*la*r
+    out[..., 2, 8] = 2*np.sin(a3)**2*la*P_z + 2*np.cos(a3)**2*la*P_z
     out[..., 3, 3] = 2*c_q1
     out[..., 3, 4] = 2*s_q1
     out[..., 4, 5] = 2*c_q2
