@@ -261,6 +261,27 @@ def test_json_points_and_options():
     assert points["A1"]["variables"] == [] and points["A1"]["world"] == {"x": "-1", "y": "0"}
 
 
+def test_json_gives_a_turned_bodys_rotation_as_its_frame():
+    """The elbow's forearm has no frame variables (its frame is the base's turned about
+    y by its absolute angle): "rotation" is that matrix, Rot(z, j1)·Rot(y, fore), here
+    evaluated at a configuration and compared with numpy's rotations."""
+    mech = json.loads(render(compile_example("elbow_arm"), "json"))["mechanism"]
+    bodies = {b["name"]: b for b in mech["bodies"]}
+    assert bodies["fore"]["orientation"] is None and "rotation" not in bodies["ground"]
+    j1, fore = 0.7, -1.1
+    values = {"c_j1": np.cos(j1), "s_j1": np.sin(j1), "c_fore": np.cos(fore),
+              "s_fore": np.sin(fore)}
+    got = np.array([[float(sympy.sympify(e).subs(values)) for e in row]
+                    for row in bodies["fore"]["rotation"]])
+    rz = np.array([[np.cos(j1), -np.sin(j1), 0], [np.sin(j1), np.cos(j1), 0], [0, 0, 1]])
+    ry = np.array([[np.cos(fore), 0, np.sin(fore)], [0, 1, 0], [-np.sin(fore), 0, np.cos(fore)]])
+    assert np.allclose(got, rz @ ry)
+    # a floating body's frame is its own nine variables
+    platform = next(b for b in json.loads(render(compile_example("gough_stewart"), "json"))
+                    ["mechanism"]["bodies"] if b["name"] == "platform")
+    assert platform["rotation"] == [[f"platform_{c}{a}" for c in "uvw"] for a in "xyz"]
+
+
 def test_json_of_an_equation_file_has_no_mechanism():
     assert json.loads(render(compile_example("three_r"), "json"))["mechanism"] is None
 

@@ -48,11 +48,18 @@ def mechanism_dict(mech) -> dict:
             pose = {axis: _expr(mech.quantities[f"{b.name}.{axis}"].expr)
                     for axis in "xyz"[: m.dim] if f"{b.name}.{axis}" in mech.quantities}
         orientation = mech.class_angles.get(b.name)
-        bodies.append({"name": b.name, "translating": b.translating,
-                       "floating": m.is_floating(b.name),
-                       "parent_joint": edge.joint if edge else None,
-                       "orientation": list(orientation) if orientation else None,
-                       "position": pose, "span": _span(b.span)})
+        body = {"name": b.name, "translating": b.translating,
+                "floating": m.is_floating(b.name),
+                "parent_joint": edge.joint if edge else None,
+                "orientation": list(orientation) if orientation else None,
+                "position": pose, "span": _span(b.span)}
+        rotation = mech.quantities.get(f"{b.name}.orientation")
+        if rotation is not None:
+            # the frame R = [u v w] (rows of the matrix) in the system's variables: its own
+            # (named in "orientation"), or a frame turned from another one's, or constants
+            body["rotation"] = [[_expr(rotation.expr[i, k]) for k in range(3)]
+                                for i in range(3)]
+        bodies.append(body)
     points = []
     for p in m.points:
         world = {axis: mech.quantities[f"{p.name}.{axis}"]
