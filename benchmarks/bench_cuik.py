@@ -46,6 +46,7 @@ sys.path.insert(0, str(ROOT))  # mbsl from the checkout this script lives in
 
 BENCH = ROOT / "benchmarks"
 EXAMPLES = ROOT / "examples"
+TWINS = ROOT / "tests" / "twins"  # the hand-written twins the mechanism tests also check
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,19 @@ CASES = (
          0.05),
     # the five-bar by its joints, singular w.r.t. the inputs, against five_bar.mbs
     Case("five_bar_joints", EXAMPLES / "five_bar_joints.mbs", EXAMPLES / "five_bar.mbs", 0.1),
+    # the four-bar's output singularities (points), against its loop closure typed by hand
+    Case("four_bar", EXAMPLES / "four_bar.mbs", TWINS / "four_bar_eq.mbs", 0.05),
+    # the slider-crank by its joints, with the stroke limit, against its loop by hand
+    Case("slider_crank_joints", EXAMPLES / "slider_crank_joints.mbs",
+         TWINS / "slider_crank_eq.mbs", 0.05),
+    # the 3-RRR at platform angle 0, against its three loops by hand
+    Case("three_rrr", EXAMPLES / "three_rrr.mbs", TWINS / "three_rrr_eq.mbs", 0.05),
+    # the report's planar Stewart built from legs, against the report's own equations
+    Case("planar_stewart_legs", EXAMPLES / "planar_stewart_legs.mbs",
+         EXAMPLES / "planar_stewart.mbs", 0.1),
+    # the spec's Gough-Stewart section, against each leg's |P + R b - A|^2 typed out
+    Case("gough_stewart", EXAMPLES / "gough_stewart.mbs", BENCH / "twins" / "gough_stewart_eq.mbs",
+         0.05),
 )
 
 
@@ -125,11 +139,20 @@ def solve_once(binary: str, folder: Path, name: str, cuik: str, param: str,
         from mbsl.solve import log_tail
         sys.exit(f"{binary} {name} exited with status {outcome.returncode}:\n"
                  + log_tail(outcome.log, 20))
-    sol, _ = read_file(outcome.sol)
     if keep is not None:
         keep.mkdir(parents=True, exist_ok=True)
         for f in work.iterdir():
             shutil.copy(f, keep / f"{work.name}{f.suffix}")
+    from mbsl.errors import MbslError
+    try:
+        sol, _ = read_file(outcome.sol)
+    except MbslError as e:  # a solution file our reader refuses: keep it, say where
+        saved = Path(tempfile.mkdtemp(prefix=f"bench_cuik-{name}-"))
+        for f in work.iterdir():
+            shutil.copy(f, saved / f.name)
+        where = f" at line {e.span.line}" if e.span is not None else ""
+        sys.exit(f"{name}: mbslc cannot read CUIK's solution file{where} ({e.message}); the "
+                 f"run's files are kept in {saved}")
     shutil.rmtree(work)
     return sol
 
@@ -230,9 +253,12 @@ def main() -> int:
                 rows.append(median_row(label, run_system(
                     stem, binary, folder, cuik, param, n_var, traces.get(path), args.repeat,
                     args.keep)))
-            ratio = rows[0]["cpu"] / rows[1]["cpu"] if rows[1]["cpu"] > 0 else float("inf")
+            if rows[1]["cpu"] > 0:
+                ratio = f"x{rows[0]['cpu'] / rows[1]['cpu']:.2f}"
+            else:  # CUIK timed both at 0 s (a few boxes): no ratio
+                ratio = "both 0 s" if rows[0]["cpu"] == 0 else "inf"
             lines.append(f"| {case.name} | mbslc `{case.derived.relative_to(ROOT)}` | {sigma:g} | "
-                         f"{fmt(rows[0])} | x{ratio:.2f} |")
+                         f"{fmt(rows[0])} | {ratio} |")
             lines.append(f"| | twin `{case.twin.relative_to(ROOT)}` | {sigma:g} | {fmt(rows[1])} "
                          "| |")
         for label, system, traced in files:

@@ -27,11 +27,19 @@ BENCH = ROOT / "benchmarks"
 STEP = 0.05
 
 
-def _traced_p(path):
+def _traced_p(path, names=("P_x", "P_y", "P_z")):
     system = compile_file(str(path))
     num = NumericSystem.from_system(system)
     result = trace(num, 200, STEP, 0)
-    return result.points[:, [num.index(n) for n in ("P_x", "P_y", "P_z")]]
+    return result.points[:, [num.index(n) for n in names]]
+
+
+def _same_curves(ours, twin, at_least=200):
+    """Every traced point of one within a step of the other's (max-norm)."""
+    assert len(ours) > at_least and len(twin) > at_least
+    to_ours, _ = cKDTree(ours).query(twin, p=np.inf)
+    to_twin, _ = cKDTree(twin).query(ours, p=np.inf)
+    assert to_ours.max() < STEP and to_twin.max() < STEP, (to_ours.max(), to_twin.max())
 
 
 @pytest.fixture(scope="module")
@@ -130,3 +138,12 @@ def test_real_cuik_covers_the_3r_arm_by_its_joints(tmp_path):
     points_share, boxes_share, n_points = bench.measure(sol, bench.Traces().get(path))
     assert n_points > 4000
     assert points_share > 0.97 and boxes_share > 0.99, (points_share, boxes_share)
+
+
+def test_gough_stewart_twin_has_the_mechanisms_singular_set():
+    """benchmarks/twins/gough_stewart_eq.mbs (each leg's |P + R·b - A|^2 typed out, the
+    frame's nine entries) traces the example's section: the platform's (x, y) at z = 1."""
+    ours = _traced_p(EXAMPLES / "gough_stewart.mbs", ("platform_x", "platform_y", "platform_z"))
+    twin = _traced_p(BENCH / "twins" / "gough_stewart_eq.mbs", ("x", "y", "z"))
+    _same_curves(ours, twin, at_least=100)
+    assert np.allclose(twin[:, 2], 1.0) and np.allclose(ours[:, 2], 1.0)
