@@ -87,6 +87,26 @@ def test_a_box_may_span_lines():
     assert two.boxes[1].line > one.boxes[1].line
 
 
+def test_cuiks_box_marks_are_read():
+    """CUIK writes ' E' before a box it kept after a numerical error in its reduction
+    (cuiksystem.c: ERROR_IN_PROCESS; a real planar Stewart run had 'E 1806 (err:...') and
+    ' <S> ' before the '{' of a box proved to hold a solution: both are read, as marks."""
+    text = _text()
+    plain = parse(text, "a.sol")
+    marked = re.sub(r"^(\s*)2 \(err", r"\1 E   2 (err", text, count=1, flags=re.MULTILINE)
+    marked = re.sub(r"^(\s*3 \(err:[^)]*\)):", r"\1: <S> ", marked, count=1, flags=re.MULTILINE)
+    assert marked.count(" E ") == text.count(" E ") + 1 and "<S>" in marked
+    sol = parse(marked, "b.sol")
+    assert [(b.number, b.lo, b.hi, b.err) for b in sol.boxes] == \
+        [(b.number, b.lo, b.hi, b.err) for b in plain.boxes]
+    assert [b.number for b in sol.boxes if b.error] == [2]
+    assert [b.number for b in sol.boxes if b.proven] == [3]
+    assert not any(b.error or b.proven for b in plain.boxes)
+    # a name that starts with E is still a name, not a mark
+    assert _error(re.sub(r"^(\s*)2 \(err", r"\1Ex 2 (err", text, count=1,
+                         flags=re.MULTILINE)).span.line == plain.boxes[1].line
+
+
 # ------------------------------------------------------------ broken files
 def test_truncated_fixture_is_a_located_error(mbslc):
     code, out, err = mbslc("sol", str(BROKEN / "truncated.sol"))

@@ -10,7 +10,9 @@ writes it (tests/cuik-solutions/README.md):
   its simplified system, ``Cuik executed in N processors``;
 - ``SOLUTIONS (to input file NAME.cuik):``, then the boxes, each
   ``K (err:E tm:T):{ N  x[lo,hi] y[lo,hi] ... }``; a box may span lines
-  (only the tokens matter), the intervals are named;
+  (only the tokens matter), the intervals are named; CUIK marks a box it kept
+  after a numerical error with ``E`` before K (``E 1806 (err:...``) and a box
+  it proved to hold a solution with ``<S>`` before the ``{``;
 - ``STATITISTICS FOR Cuik:`` (CUIK's spelling; ``STATISTICS`` is accepted
   too): volumes, ``User time in process``, ``N processed boxes``, ``N
   solution boxes``, ``N empty boxes``, ``N bisected boxes``, ``N Errors``;
@@ -79,6 +81,11 @@ class Box:
     span: Span  # the box's number, where the box starts
     err: Optional[float] = None
     time: Optional[float] = None
+    # CUIK's marks: " E" before the number, a box it kept after a numerical error in its
+    # reduction (counted in "N Errors"); "<S>" after the header, a box it reduced to one
+    # holding a solution
+    error: bool = False
+    proven: bool = False
 
     @property
     def line(self) -> int:
@@ -257,6 +264,7 @@ class _Boxes:
         """K (key:value ...):{ N  name[lo,hi] ... } -> (K, err, tm, start, names, values)."""
         self.skip()
         self.box_start = self.pos
+        error = self.mark("E")
         k_text, k_at = self.regex(_INT_RE, "a box ('K (err:E tm:T):{ N  x[lo,hi] ... }') or "
                                            "the statistics")
         attrs: dict[str, float] = {}
@@ -272,6 +280,8 @@ class _Boxes:
                 self.char(":")
                 attrs[key.lower()], _ = self.number(f"a number after '{key}:'")
         self.char(":", "':' after the box header")
+        self.skip()
+        proven = self.mark("<S>")
         self.char("{", "'{' to open the box")
         n_text, n_at = self.regex(_INT_RE, "the number of variables of the box")
         names: list = []
@@ -297,7 +307,17 @@ class _Boxes:
             names.append((name, at))
             values.append((lo, hi, lo_at, end))
         return (int(k_text), attrs.get("err"), attrs.get("tm"), k_at,
-                (int(n_text), n_at), names, values)
+                (int(n_text), n_at), names, values, (error, proven))
+
+    def mark(self, word: str) -> bool:
+        """Step over CUIK's mark ``word`` (a token of its own) where it stands next."""
+        end = self.pos + len(word)
+        if self.text.startswith(word, self.pos) and end < self.stop and \
+                self.text[end] in " \t\r\n":
+            self.pos = end
+            self.skip()
+            return True
+        return False
 
 
 def _find_line(lines, rx: re.Pattern, start: int = 0) -> Optional[int]:
@@ -445,7 +465,7 @@ def _read_boxes(src: _Text, start: int, stop: int):
     first_spans: list[Span] = []
     while not scan.at_end():
         try:
-            number, err, tm, k_at, (n, n_at), box_names, values = scan.box()
+            number, err, tm, k_at, (n, n_at), box_names, values, (error, proven) = scan.box()
         except _Truncated as t:
             return boxes, names or (), t.box_start
         if n != len(box_names):
@@ -484,7 +504,7 @@ def _read_boxes(src: _Text, start: int, stop: int):
             lo.append(a)
             hi.append(b)
         boxes.append(Box(number, tuple(lo), tuple(hi), src.span(k_at, k_at + len(str(number))),
-                         err, tm))
+                         err, tm, error, proven))
     return boxes, names or (), None
 
 
