@@ -227,46 +227,26 @@ def number_text(v: sympy.Expr) -> str:
 
 
 def reduce_unit_norms(expr: sympy.Expr, pairs: Sequence[tuple[sympy.Symbol, sympy.Symbol]],
-                      frames: Sequence[Sequence[Sequence[sympy.Symbol]]],
                       constants: Mapping) -> sympy.Expr:
-    """``expr`` with the squared norms of unit vectors taken as 1, where they appear whole.
+    """``expr`` with c² + s² taken as 1 where it appears whole.
 
-    ``pairs`` are (cos, sin) variables with c² + s² = 1 in the ideal of Φ; ``frames`` are
-    rotations, three columns of three variables, orthonormal in that ideal. A term
-    k·m·c² with its partner k·m·s² (the same k and m) becomes k·m; the three terms
-    k·m·a_x·b_x, k·m·a_y·b_y, k·m·a_z·b_z of two columns a, b of one frame become k·m
-    when a is b and vanish otherwise. What is removed is a polynomial multiple of rows of
-    Φ, so the result has the same zeros on the configuration space and, there, the same
-    Jacobian up to adding multiples of those rows: the same rank everywhere on it. Only
-    whole groups are replaced (a leg's |P + R·b − A|² has them); a term without its
-    partners is left as it is, so the result is exact, never an approximation.
+    ``pairs`` are (cos, sin) variables with c² + s² = 1 in the ideal of Φ. A term
+    k·m·c² with its partner k·m·s² (the same k and m) becomes k·m. What is removed is a
+    polynomial multiple of rows of Φ, so the result has the same zeros on the
+    configuration space and, there, the same Jacobian up to adding multiples of those
+    rows: the same rank everywhere on it. A term without its partner is left as it is,
+    so the result is exact, never an approximation.
 
     Coefficients are what is left of a term without the variables (every symbol not in
-    ``constants``, the constants' exact values); k of one member and of its partners
-    must be equal as numbers (la²·cos²(a) + la²·sin²(a) is la²), which is proved
-    symbolically after a numeric test."""
-    if not (pairs or frames):
-        return expr
+    ``constants``, the constants' exact values); k of a term and of its partner must be
+    equal as numbers (la²·cos²(a) + la²·sin²(a) is la²), which is proved symbolically
+    after a numeric test."""
     present = expr.free_symbols
-    units = {x for c, s in pairs for x in (c, s)} | {x for cols in frames for col in cols
-                                                    for x in col}
-    if not present & units:
+    pairs = [(c, s) for c, s in pairs if c in present and s in present]
+    if not pairs:
         return expr
     gens = sorted(present - set(constants), key=lambda g: g.name)
     where = {g: i for i, g in enumerate(gens)}
-    groups = []  # the factors of each member of a group, and whether it sums to 1
-    for c, s in pairs:
-        if c in where and s in where:
-            groups.append((((c, 2),), ((s, 2),), True))
-    for cols in frames:
-        for p in range(3):
-            for q in range(p, 3):
-                a, b = cols[p], cols[q]
-                if all(x in where for x in (*a, *b)):
-                    groups.append(tuple(((a[k], 2),) if p == q else ((a[k], 1), (b[k], 1))
-                                        for k in range(3)) + (p == q,))
-    if not groups:
-        return expr
     terms_: dict = {}  # the exponents of gens -> the coefficient, free of gens
     for term in sympy.Add.make_args(expr):
         monom = [0] * len(gens)
@@ -290,34 +270,26 @@ def reduce_unit_norms(expr: sympy.Expr, pairs: Sequence[tuple[sympy.Symbol, symp
             return False
         return bool(sympy.simplify(d) == 0)
 
-    def shifted(monom, factors, sign):
-        m = list(monom)
-        for sym, e in factors:
-            m[where[sym]] += sign * e
-            if m[where[sym]] < 0:
-                return None
-        return tuple(m)
-
     changed = True
     while changed:
         changed = False
-        for *members, unit in groups:
+        for c, s in pairs:
+            ci, si = where[c], where[s]
             for monom in sorted(terms_, reverse=True):
-                if monom not in terms_:
+                if monom not in terms_ or monom[ci] < 2:
                     continue
-                base = shifted(monom, members[0], -1)
-                if base is None:
-                    continue
-                others = [shifted(base, f, +1) for f in members[1:]]
+                base = list(monom)
+                base[ci] -= 2
+                partner = list(base)
+                partner[si] += 2
+                base, partner = tuple(base), tuple(partner)
                 k = terms_[monom]
-                if any(o not in terms_ or not same(terms_[o], k) for o in others):
+                if partner not in terms_ or not same(terms_[partner], k):
                     continue
-                for o in (monom, *others):
-                    del terms_[o]
-                if unit:
-                    terms_[base] = terms_.get(base, 0) + k
-                    if terms_[base] == 0:
-                        del terms_[base]
+                del terms_[monom], terms_[partner]
+                terms_[base] = terms_.get(base, 0) + k
+                if terms_[base] == 0:
+                    del terms_[base]
                 changed = True
     return expand(sympy.Add(*(k * sympy.Mul(*(g ** e for g, e in zip(gens, m)))
                               for m, k in terms_.items())))

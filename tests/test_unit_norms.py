@@ -1,11 +1,12 @@
-"""A distance joint's squared length with |R·b|² taken as |b|² (algebra.reduce_unit_norms).
+"""A distance joint's squared length with c² + s² taken as 1 (algebra.reduce_unit_norms).
 
-A leg or rod from a turned body expands to terms like k·(u_x² + u_y² + u_z²) and
-k·(c² + s²); the lowering writes them as k, which is exact on the configuration space
-(the removed part is a multiple of rows of Φ). Checked here against the same mechanism
-lowered without the reduction: equal values wherever the angles are on their circles
-and the frames are rotations, different values off them (the reduction happened), fewer
-terms.
+A leg or rod from a body turned by an angle expands to terms like k·(c² + s²); the
+lowering writes them as k, which is exact on the configuration space (the removed part
+is a multiple of rows of Φ). Checked here against the same mechanism lowered without the
+reduction: equal values wherever the angles are on their circles and the frames are
+rotations, different values off them (the reduction happened), fewer terms. A frame's
+u·u and u·v are left as they are (the real CUIK was slower on the Gough–Stewart with
+them reduced): its legs are the unreduced ones.
 """
 
 from __future__ import annotations
@@ -18,9 +19,9 @@ from conftest import compile_example
 import mbsl.algebra as algebra
 import mbsl.mechanism.lowering as lowering
 
-# the examples whose legs or rods end on a turned body (the linear Delta's carriages
-# slide, unturned: nothing to reduce)
-DISTANCE_EXAMPLES = ["gough_stewart", "rotary_delta", "planar_stewart_legs"]
+# the examples whose legs or rods end on a body turned by an angle (the linear Delta's
+# carriages slide, unturned; the Gough–Stewart's platform has a frame of its own)
+DISTANCE_EXAMPLES = ["rotary_delta", "planar_stewart_legs"]
 
 
 def _random_rotation(rng) -> np.ndarray:
@@ -97,42 +98,34 @@ def test_reduced_lengths_equal_the_full_ones_on_rotations_and_circles(name, unre
     assert fewer == len(rows)  # every leg or rod of these examples is turned at one end
 
 
-def test_the_other_equations_are_untouched(unreduced):
-    ours, full = compile_example("gough_stewart"), unreduced("gough_stewart")
-    rest = [e for e in ours.equations if e.kind != "rank" and e not in _distance_rows(ours)]
-    full_rest = [e for e in full.equations if e.kind != "rank" and e not in _distance_rows(full)]
-    assert [sympy.expand(e.expr) for e in rest] == [sympy.expand(e.expr) for e in full_rest]
+def test_the_other_equations_and_a_frames_legs_are_untouched(unreduced):
+    for name in ("gough_stewart", "rotary_delta"):
+        ours, full = compile_example(name), unreduced(name)
+        keep = [e for e in ours.equations if e.kind != "rank"
+                and (name == "gough_stewart" or e not in _distance_rows(ours))]
+        full_keep = [e for e in full.equations if e.kind != "rank"
+                     and (name == "gough_stewart" or e not in _distance_rows(full))]
+        assert [sympy.expand(e.expr) for e in keep] == [sympy.expand(e.expr) for e in full_keep]
 
 
-def test_gough_stewart_leg_keeps_no_square_of_a_frame_entry():
-    row = _distance_rows(compile_example("gough_stewart"))[0]
-    frame = {sympy.Symbol(f"platform_{c}{a}") for c in "uvw" for a in "xyz"}
-    poly = sympy.Poly(row.expr, *sorted(frame, key=str))
-    assert poly.total_degree() == 1  # linear in the frame: |R·b|² went into the constant
+def test_rotary_delta_rod_is_linear_in_its_arms_angle():
+    for k, row in enumerate(_distance_rows(compile_example("rotary_delta")), 1):
+        c, s = sympy.symbols(f"c_q{k} s_q{k}")
+        assert sympy.Poly(row.expr, c, s).total_degree() == 1, row.expr
 
 
 def test_only_whole_groups_with_equal_coefficients_are_replaced():
     c, s, x, k = sympy.symbols("c s x k")
     constants = {k: sympy.Integer(3)}
     reduce = algebra.reduce_unit_norms
-    assert reduce(2 * c**2 + 2 * s**2 + x, [(c, s)], [], {}) == x + 2
-    assert reduce(2 * c**2 + 3 * s**2, [(c, s)], [], {}) == 2 * c**2 + 3 * s**2
-    assert reduce(x * c**2 + x * s**2, [(c, s)], [], {}) == x
-    assert reduce(x * c**2 + s**2, [(c, s)], [], {}) == x * c**2 + s**2
+    assert reduce(2 * c**2 + 2 * s**2 + x, [(c, s)], {}) == x + 2
+    assert reduce(2 * c**2 + 3 * s**2, [(c, s)], {}) == 2 * c**2 + 3 * s**2
+    assert reduce(x * c**2 + x * s**2, [(c, s)], {}) == x
+    assert reduce(x * c**2 + s**2, [(c, s)], {}) == x * c**2 + s**2
     # equal as numbers, not as written: k*cos(1)^2 + k*sin(1)^2 is k
     e = sympy.expand(k * (sympy.cos(1)**2 + sympy.sin(1)**2) * c**2 + k * s**2)
-    out = reduce(e, [(c, s)], [], constants)
+    out = reduce(e, [(c, s)], constants)
     assert not out.free_symbols & {c, s} and sympy.simplify(out - k) == 0
     # numerically close but not equal: left as written
     near = sympy.expand((k + sympy.Rational(1, 10**9)) * c**2 + k * s**2)
-    assert reduce(near, [(c, s)], [], constants) == near
-    u = sympy.symbols("ux uy uz")
-    v = sympy.symbols("vx vy vz")
-    w = sympy.symbols("wx wy wz")
-    frame = [u, v, w]
-    dot_uv = sum(a * b for a, b in zip(u, v))
-    norm_u = sum(a * a for a in u)
-    assert reduce(sympy.expand(5 * dot_uv + 2 * norm_u + x), [], [frame], {}) == x + 2
-    # two of the three entries only: left as written
-    partial = sympy.expand(u[0] * v[0] + u[1] * v[1])
-    assert reduce(partial, [], [frame], {}) == partial
+    assert reduce(near, [(c, s)], constants) == near

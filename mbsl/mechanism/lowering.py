@@ -544,24 +544,24 @@ class Lowering:
             elif j.kind in ("leg", "rod"):
                 p, q = self.coords(self.world(j.first)), self.coords(self.world(j.second))
                 length = sympy.Symbol(j.name) if j.kind == "leg" else j.length
-                # |R·b|² = |b|²: the squared norms of turned vectors taken whole (fewer
-                # terms, lower degree; the same zeros and rank on the configuration space)
-                pairs, frames = self.unit_relations()
+                # c² + s² = 1 where an angle's vector is squared whole (the rotary Delta's
+                # arm: la²·(c² + s²) is la²): lower degree, the same zeros and rank on the
+                # configuration space. Not a frame's u·u = 1, u·v = 0: the real CUIK took
+                # the Gough–Stewart's reduced legs 10 % slower (benchmarks/README.md)
                 square = reduce_unit_norms(expand(sum((a - b) ** 2 for a, b in zip(p, q))),
-                                           pairs, frames, self.values)
+                                           self.unit_circles(), self.values)
                 self.eq(square - length ** 2, self.distance_origin(j), "distance", j)
             self.joint_equations(j)
 
     def emit_rotation_equations(self):
         raise NotImplementedError
 
-    def unit_relations(self):
-        """(cos, sin) variable pairs and frames (three columns of variables) whose unit
-        norms (and orthogonality) the rows of Φ imply: what ``reduce_unit_norms`` may use."""
+    def unit_circles(self):
+        """The (cos, sin) variable pairs whose c² + s² = 1 the rows of Φ imply (a circle, or
+        products defining them from angles that have one)."""
         names = {v.name for v in self.variables}
-        pairs = [(sympy.Symbol(a.cos), sympy.Symbol(a.sin)) for a in self.angles
-                 if a.cos in names and a.sin in names]
-        return pairs, []
+        return [(sympy.Symbol(a.cos), sympy.Symbol(a.sin)) for a in self.angles
+                if a.cos in names and a.sin in names]
 
     def close_orientation(self, joint: Joint, origin: Origin):
         """The orientation part of a loop-closing joint (the geometry's)."""

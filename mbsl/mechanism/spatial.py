@@ -452,13 +452,6 @@ class SpatialLowering(Lowering):
                     m_cols = [[sympy.Symbol(n) for n in axis] for axis in m_names]
                 self.define_frame(f.names, m_cols, second, f.origin)
 
-    def unit_relations(self):
-        pairs, _ = super().unit_relations()
-        frames = [[[sympy.Symbol(n) for n in axis] for axis in names]
-                  for names in [f.names for f in self.frames.values()]
-                  + list(self.cross_frames.values()) if names is not None]
-        return pairs, frames
-
     def define_frame(self, names, parent_cols, rot, origin: Origin):
         """child axis k = R_parent · rot e_k: nine equations of degree 2."""
         for axis, value in zip(names, turned_columns(parent_cols, rot)):
