@@ -511,16 +511,31 @@ def three_rps(height, roll, pitch) -> tuple:
     return out, plucker(points, dirs)
 
 
+#: what the 3-RPS's lowering leaves out: each leg's revolute angle (a leg lowered by its
+#: plane and its length, the leg and rod bodies without frames of their own) and the
+#: platform's third axis w = u x v, which no other equation uses
+THREE_RPS_PROJECTED = {f"{cs}_r{k}" for cs in "cs" for k in (1, 2, 3)} | \
+    {f"platform_w{c}" for c in "xyz"}
+
+
+def _projected(m, values: dict) -> dict:
+    assert set(values) - set(m.num.names) == THREE_RPS_PROJECTED
+    return {k: v for k, v in values.items() if k in m.num.names}
+
+
 def test_three_rps_numerical_truth():
     m = phi("three_rps")
     generic, lines = three_rps(1.0, 0.2, -0.1)
+    generic = _projected(m, generic)
     assert m.residual(generic) < 1e-12 and m.inside(generic)
-    assert m.rank_q(generic) == m.num.m == 24
+    # u, v orthonormal (3), each leg's plane and length (6), the limits (6)
+    assert m.rank_q(generic) == m.num.m == 15
     assert m.smin_z(generic) > 1e-3 and relative_smin(lines) > 1e-2
     # tilting the platform about x at height 1 until the six lines are dependent
     det = lambda a: np.linalg.det(three_rps(1.0, a, 0.0)[1])
     a = _singular_on_segment(det, 0.0, 1.5, 60)
     singular, lines = three_rps(1.0, a, 0.0)
+    singular = _projected(m, singular)
     assert m.residual(singular) < 1e-12 and m.inside(singular)
     assert relative_smin(lines) < 1e-12
     assert m.smin_z(singular) < 1e-10

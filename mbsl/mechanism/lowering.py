@@ -133,8 +133,10 @@ class Lowering:
 
     def __init__(self, model: Model, required: dict, bounds: dict, limits: dict,
                  values: dict, file: str, soft: frozenset = frozenset(),
-                 roles: frozenset = frozenset()):
+                 roles: frozenset = frozenset(), mentioned: frozenset = frozenset()):
         self.m = model
+        self.model = model  # as written; self.m is what the geometry lowers (reduce)
+        self.mentioned = mentioned  # the elements an eq or limit statement names
         self.roles = roles
         self.dim = model.dim
         self.axes = AXES[: self.dim]
@@ -302,6 +304,9 @@ class Lowering:
     def distance_ranges(self):
         """Ranges of the prismatic joints of the tree, from their limits and bounds."""
         for j in self.m.joints:
+            if j.kind == "rps":
+                self.ranges[j.name] = self.given_range(j.name)
+                continue
             if j.kind != "prismatic" or j.name in self.closure_names:
                 continue
             r = self.given_range(j.name)
@@ -354,7 +359,7 @@ class Lowering:
     def held_box(self, root: str):
         best = None
         for j in self.m.joints:
-            if j.kind not in ("leg", "rod"):
+            if j.kind not in ("leg", "rod", "rps"):
                 continue
             for mine, other in ((j.first, j.second), (j.second, j.first)):
                 if self.m.root_of(mine.body) != root or self.m.root_of(other.body) == root:
@@ -362,20 +367,27 @@ class Lowering:
                 other_box = self.box(self.world(other))
                 if other_box is None:
                     continue
-                if j.kind == "rod":
-                    reach = abs(self.num(j.length))
-                else:
-                    r = self.given_range(j.name)
-                    if r is None:
+                if j.kind == "rps":
+                    delta = self.rps_delta(j, mine is j.second)
+                    if delta is None:
                         continue
-                    reach = r.magnitude
+                else:
+                    if j.kind == "rod":
+                        reach = abs(self.num(j.length))
+                    else:
+                        r = self.given_range(j.name)
+                        if r is None:
+                            continue
+                        reach = r.magnitude
+                    delta = tuple(Interval(-reach, reach) for _ in self.axes)
                 offset = self.world(mine)
                 zero = tuple(ZERO for _ in self.axes)
                 offset_box = self.box(Position(zero, None, offset.terms))
                 if offset_box is None:
                     continue
-                held = tuple(Interval(ob.lo - reach - o.hi, ob.hi + reach - o.lo)
-                             for ob, o in zip(other_box, offset_box))
+                # mine = other + delta, and mine = root + offset
+                held = tuple(Interval(ob.lo + d.lo - o.hi, ob.hi + d.hi - o.lo)
+                             for ob, d, o in zip(other_box, delta, offset_box))
                 best = held if best is None else tuple(a.meet(b) for a, b in zip(best, held))
         return best
 
@@ -397,6 +409,7 @@ class Lowering:
 
     # ------------------------------------------------------------ lowering
     def run(self):
+        self.reduce()
         m = self.m
         self.closure_names = set(m.closures)
         self.orientation_classes()
@@ -412,12 +425,19 @@ class Lowering:
         self.emit_variables()
         self.emit_equations()
         self.emit_quantities()
+        self.finish()
         self.drawing = self.drawing_geometry  # made where a picture needs it
         return self
 
     def orientation(self):
         """The geometry's rotations of the classes (variables, names)."""
         raise NotImplementedError
+
+    def reduce(self):
+        """The geometry's chance to lower a simpler model than the one written (self.m)."""
+
+    def finish(self):
+        """The geometry's last pass over the variables and equations made."""
 
     def settle(self):
         """The geometry's last choices of its rotations' form, once the positions are known."""
@@ -450,10 +470,10 @@ class Lowering:
                                                                       f"{b.name}", b.span))
             self.emit_rotation_variables(b)
         for j in self.m.joints:
-            if j.kind in ("prismatic", "leg"):
-                kind = "stroke" if j.kind == "prismatic" else "length"
+            if j.kind in ("prismatic", "leg", "rps"):
+                kind = "length" if j.kind == "leg" else "stroke"
                 self.add_var(j.name, self.ranges[j.name], "var",
-                             self.joint_origin(j, f"{kind} of"))
+                             self.joint_origin(self.written(j), f"{kind} of"))
             self.emit_joint_variables(j)
 
     def emit_rotation_variables(self, body):
@@ -546,9 +566,24 @@ class Lowering:
                 length = sympy.Symbol(j.name) if j.kind == "leg" else j.length
                 self.eq(sum((a - b) ** 2 for a, b in zip(p, q)) - length ** 2,
                         self.distance_origin(j), "distance", j)
+            elif j.kind == "rps":
+                self.rps_equations(j)
             self.joint_equations(j)
 
     def emit_rotation_equations(self):
+        raise NotImplementedError
+
+    def written(self, j: Joint) -> Joint:
+        """The joint as written, for a joint of the lowered model (reduce)."""
+        return j
+
+    def rps_delta(self, j: Joint, second: bool):
+        """Where a reduced chain's one end lies from the other (an enclosure per axis of
+        second end - first end, or its negative where not ``second``), or None."""
+        return None
+
+    def rps_equations(self, j: Joint):
+        """The equations of a reduced revolute-prismatic-spherical chain (the geometry's)."""
         raise NotImplementedError
 
     def close_orientation(self, joint: Joint, origin: Origin):
@@ -569,7 +604,7 @@ class Lowering:
             self.coordinates(p.name, self.world(p.anchor),
                              Origin("mechanism", f"position of point {p.name}", p.span))
         for j in m.joints:
-            if j.kind in ("prismatic", "leg"):
+            if j.kind in ("prismatic", "leg", "rps"):
                 self.quantities[j.name] = Quantity("distance", sympy.Symbol(j.name), (j.name,))
         self.orientation_quantities()
 
@@ -633,12 +668,10 @@ class Lowering:
         """World coordinates (expressions in the system's variables) of what a picture shows:
         each body's anchors (joint ends and named points), each joint's two ends, each
         named point."""
-        def at(anchor):
-            return self.coords(self.world(anchor))
-
-        bodies: dict[str, list] = {b.name: [] for b in self.m.bodies}
+        at = self.draw_at
+        bodies: dict[str, list] = {b.name: [] for b in self.model.bodies}
         joints = []
-        for j in self.m.joints:
+        for j in self.model.joints:
             ends = []
             for a in (j.first, j.second):
                 p = at(a)
@@ -647,25 +680,31 @@ class Lowering:
                     bodies[a.body].append((a.point or j.name, p))
             joints.append((j.name, j.kind, ends[0], ends[1]))
         points = []
-        for pt in self.m.points:
+        for pt in self.model.points:
             p = at(pt.anchor)
             points.append((pt.name, pt.anchor.body, p))
             if all(p != q for _, q in bodies[pt.anchor.body]):
                 bodies[pt.anchor.body].append((pt.name, p))
         # prismatic joints: the unit direction, turned by the first body's rotation
-        zero = tuple(ZERO for _ in self.axes)
-        directions = {j.name: self.coords(Position(zero, None,
-                                                   {(self.rotating(j.first.body), None):
-                                                    list(j.along)}))
-                      for j in self.m.joints if j.kind == "prismatic"}
+        directions = {j.name: self.draw_turn(j.first.body, j.along)
+                      for j in self.model.joints if j.kind == "prismatic"}
         if self.dim == 3:  # spatial revolute joints: the axis, turned likewise
-            for j in self.m.joints:
+            for j in self.model.joints:
                 if j.kind == "revolute":
-                    axis = list(j.axis or (ZERO, ZERO, ONE))
-                    directions[j.name] = self.coords(Position(
-                        zero, None, {(self.rotating(j.first.body), None): axis}))
+                    directions[j.name] = self.draw_turn(j.first.body,
+                                                        list(j.axis or (ZERO, ZERO, ONE)))
         return {"bodies": bodies, "joints": joints, "points": points, "directions": directions,
                 "dim": self.dim}
+
+
+    def draw_at(self, anchor) -> tuple:
+        """World coordinates of a joint end or point of the model as written, for pictures."""
+        return self.coords(self.world(anchor))
+
+    def draw_turn(self, body: str, vec) -> tuple:
+        """A vector of a body's frame (of the model as written) in world axes, for pictures."""
+        zero = tuple(ZERO for _ in self.axes)
+        return self.coords(Position(zero, None, {(self.rotating(body), None): list(vec)}))
 
 
 def _end_text(a) -> str:

@@ -414,60 +414,7 @@ class ModelBuilder:
         return Joint(name, kind, first, second, st.span, self.text_of(st.span), **extra)
 
     def spanning_tree(self, bodies, joints):
-        """Breadth-first from the ground over the tree-capable joints, in source order.
-
-        In space the search takes a spherical joint only when no other joint
-        reaches a new body (a priority per kind), so that loops close at
-        spherical joints, which add exactly their 3 position equations.
-        """
-        tree_joints = [j for j in joints.values() if j.kind in TREE_KINDS]
-        at_body: dict[str, list[int]] = {}  # body -> its tree joints, by index, in order
-        for k, j in enumerate(tree_joints):
-            for b in dict.fromkeys(j.bodies):
-                at_body.setdefault(b, []).append(k)
-        weight = (lambda j: 1 if j.kind == "spherical" else 0) if self.kind == "spatial" \
-            else (lambda j: 0)
-        placed = {GROUND}
-        tree: list[TreeEdge] = []
-        roots = [GROUND]
-        in_tree = set()
-
-        def grow(root):
-            import heapq
-            order = {root: 0}
-            heap = []  # (weight, discovery order of the placed end, joint index, body)
-
-            def offer(b):
-                for k in at_body.get(b, ()):
-                    j = tree_joints[k]
-                    if j.name not in in_tree:
-                        heapq.heappush(heap, (weight(j), order[b], k, b))
-
-            offer(root)
-            while heap:
-                _, _, k, b = heapq.heappop(heap)
-                j = tree_joints[k]
-                other = j.second.body if j.first.body == b else j.first.body
-                if j.name in in_tree or other in placed:
-                    continue
-                placed.add(other)
-                in_tree.add(j.name)
-                tree.append(TreeEdge(j.name, b, other))
-                order[other] = len(order)
-                offer(other)
-
-        grow(GROUND)
-        for b in bodies.values():
-            if b.name in placed:
-                continue
-            if not any(b.name in j.bodies for j in joints.values()):
-                raise MbslError(f"body '{b.name}' is connected to nothing: no joint, leg or rod "
-                                "has an end on it", b.span)
-            placed.add(b.name)
-            roots.append(b.name)
-            grow(b.name)
-        closures = [j.name for j in joints.values() if j.name not in in_tree]
-        return tree, roots, closures
+        return spanning_tree(self.kind, bodies, joints)
 
     def unused_point_warnings(self, model: Model, used_elsewhere: set) -> list:
         out = []
@@ -476,3 +423,60 @@ class ModelBuilder:
                 out.append(warning(f"point '{p.name}' is never used: no joint, equation, role, "
                                    "bound or section names it", p.span))
         return out
+
+
+def spanning_tree(kind: str, bodies: dict, joints: dict):
+    """Breadth-first from the ground over the tree-capable joints, in source order.
+
+    In space the search takes a spherical joint only when no other joint
+    reaches a new body (a priority per kind), so that loops close at
+    spherical joints, which add exactly their 3 position equations.
+    """
+    tree_joints = [j for j in joints.values() if j.kind in TREE_KINDS]
+    at_body: dict[str, list[int]] = {}  # body -> its tree joints, by index, in order
+    for k, j in enumerate(tree_joints):
+        for b in dict.fromkeys(j.bodies):
+            at_body.setdefault(b, []).append(k)
+    weight = (lambda j: 1 if j.kind == "spherical" else 0) if kind == "spatial" \
+        else (lambda j: 0)
+    placed = {GROUND}
+    tree: list[TreeEdge] = []
+    roots = [GROUND]
+    in_tree = set()
+
+    def grow(root):
+        import heapq
+        order = {root: 0}
+        heap = []  # (weight, discovery order of the placed end, joint index, body)
+
+        def offer(b):
+            for k in at_body.get(b, ()):
+                j = tree_joints[k]
+                if j.name not in in_tree:
+                    heapq.heappush(heap, (weight(j), order[b], k, b))
+
+        offer(root)
+        while heap:
+            _, _, k, b = heapq.heappop(heap)
+            j = tree_joints[k]
+            other = j.second.body if j.first.body == b else j.first.body
+            if j.name in in_tree or other in placed:
+                continue
+            placed.add(other)
+            in_tree.add(j.name)
+            tree.append(TreeEdge(j.name, b, other))
+            order[other] = len(order)
+            offer(other)
+
+    grow(GROUND)
+    for b in bodies.values():
+        if b.name in placed:
+            continue
+        if not any(b.name in j.bodies for j in joints.values()):
+            raise MbslError(f"body '{b.name}' is connected to nothing: no joint, leg or rod "
+                            "has an end on it", b.span)
+        placed.add(b.name)
+        roots.append(b.name)
+        grow(b.name)
+    closures = [j.name for j in joints.values() if j.name not in in_tree]
+    return tree, roots, closures

@@ -34,6 +34,7 @@ spherical joints where they can.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Optional
 
@@ -42,8 +43,8 @@ import sympy
 from ..algebra import expand
 from ..errors import MbslError, Note
 from ..ir import Angle, Origin, Variable
-from .lowering import ONE, ZERO, Lowering, Quantity
-from .model import Joint, unit_vector
+from .lowering import ONE, ZERO, Interval, Lowering, Quantity
+from .model import Joint, Model, spanning_tree, unit_vector
 
 FRAME = ("u", "v", "w")
 #: A spatial body's frame axes u, v, w in world coordinates as quantities: a unit vector
@@ -90,13 +91,44 @@ class Frame:
     phi: Optional[sympy.Expr] = None  # layer: φ as a combination of IR angle symbols
     cs: Optional[tuple] = None  # layer: (cos φ, sin φ) in the system's variables
     degree: int = 1  # the degree of its axes' entries in the system's variables
+    implicit: Optional[int] = None  # free: the third axis, dropped (finish), as p x q
 
     def columns(self):
         if self.names is not None:
-            return [[sympy.Symbol(n) for n in axis] for axis in self.names]
+            cols = [[sympy.Symbol(n) for n in axis] for axis in self.names]
+            if self.implicit is not None:
+                r = self.implicit
+                cols[r] = [expand(e) for e in cross(cols[(r + 1) % 3], cols[(r + 2) % 3])]
+            return cols
         if self.exprs is not None:
             return self.exprs
         return [[ONE if i == k else ZERO for i in range(3)] for k in range(3)]
+
+
+@dataclass(frozen=True)
+class Chain:
+    """A revolute-prismatic-spherical chain lowered without its two middle bodies.
+
+    The revolute joint ``r`` turns body ``leg`` about ``axis`` (the same vector in the base
+    body's frame and the leg's) through the base's end A; the prismatic joint ``p`` slides
+    ``rod`` along the leg (rod and leg share a frame R); the spherical joint ``b`` joins the
+    rod to the platform's end B. Then B - A = R (k + p d) with k and d constant vectors of
+    the leg's frame, R = R(base) Rot(axis, θ) for some θ: the component along the axis and
+    the length are those of m = k + p d, and nothing else constrains B (two equations, no
+    angle). θ is determined where m has a part across the axis, which ``reduce`` checks
+    over the stroke's whole range."""
+
+    joint: Joint  # the joint of the lowered model: kind "rps", base end -- platform end
+    r: Joint
+    p: Joint
+    b: Joint
+    leg: str
+    rod: str
+    axis: tuple  # in the base's (and the leg's) frame
+    k: tuple  # in the leg's frame
+    d: tuple  # the unit slide of the rod's end along the leg, in the leg's frame
+    leg_end: tuple  # the revolute's end on the leg, leg frame
+    rod_end: tuple  # the spherical's end on the rod, rod frame
 
 
 def _frame_names(prefix: str):
@@ -105,6 +137,255 @@ def _frame_names(prefix: str):
 
 class SpatialLowering(Lowering):
     """The spatial geometry: one frame per orientation class."""
+
+    # --------------------------------------------------- reduced chains
+    def reduce(self):
+        """Lower a revolute-prismatic-spherical leg (ground or any body, revolute, a leg
+        body, prismatic, a rod body, spherical, the platform) without its middle bodies,
+        where nothing else needs them: the leg and the rod carry no other joint and no
+        named point, and no role, bound, section, eq or limit names them, the revolute
+        joint or the spherical one (the prismatic stroke stays a variable). Its two
+        equations (Chain) replace the leg's frame, the revolute's angle and its circle and
+        the spherical joint's three closure equations: the same configurations, projected
+        (θ is a function of the others), with the same rank conditions w.r.t. the rest."""
+        self.chains: dict[str, Chain] = {}
+        self.removed: dict[str, Chain] = {}  # leg and rod bodies -> their chain
+        m = self.m
+        named = set(self.mentioned) | {k.split(".")[0] for k in self.required}
+        pointed = {p.anchor.body for p in m.points}
+        at: dict[str, list] = {}
+        for j in m.joints:
+            for b in j.bodies:
+                at.setdefault(b, []).append(j)
+        for p in m.joints:
+            if p.kind != "prismatic":
+                continue
+            for leg, rod in ((p.first.body, p.second.body), (p.second.body, p.first.body)):
+                chain = self._chain(p, leg, rod, at, named, pointed)
+                if chain is not None:
+                    self.chains[p.name] = chain
+                    self.removed[leg] = self.removed[rod] = chain
+                    break
+        if not self.chains:
+            return
+        gone = {n for c in self.chains.values() for n in (c.r.name, c.b.name)}
+        joints = [self.chains[j.name].joint if j.name in self.chains else j
+                  for j in m.joints if j.name not in gone]
+        bodies = tuple(b for b in m.bodies if b.name not in self.removed)
+        tree, roots, closures = spanning_tree(m.geometry, {b.name: b for b in bodies},
+                                              {j.name: j for j in joints})
+        self.m = Model(m.geometry, m.span, bodies, m.points, tuple(joints), tuple(tree),
+                       tuple(roots), tuple(closures))
+
+    def _chain(self, p: Joint, leg: str, rod: str, at: dict, named: set, pointed: set):
+        m = self.m
+        if leg == "ground" or rod == "ground" or {leg, rod} & (named | pointed):
+            return None
+        if m.body(leg).translating or m.body(rod).translating:
+            return None
+        others = [j for j in at[leg] if j is not p], [j for j in at[rod] if j is not p]
+        if len(others[0]) != 1 or len(others[1]) != 1:
+            return None
+        r, b = others[0][0], others[1][0]
+        if r.kind != "revolute" or b.kind != "spherical" or r.names is not None \
+                or {r.name, b.name} & named:
+            return None
+        base, leg_end = (r.first, r.second.coords) if r.second.body == leg else \
+            (r.second, r.first.coords)
+        plat, rod_end = (b.second, b.first.coords) if b.first.body == rod else \
+            (b.first, b.second.coords)
+        if base.body in (leg, rod) or plat.body in (leg, rod) or base.body == plat.body:
+            return None
+        stroke = self.given_range(p.name)
+        if stroke is None:
+            return None
+        if p.first.body == leg:
+            slide_from, slide_to, d = p.first.coords, p.second.coords, tuple(p.along)
+        else:  # the leg's end is at the rod's plus p·d: the rod's is at the leg's minus it
+            slide_from, slide_to, d = p.second.coords, p.first.coords, \
+                tuple(-c for c in p.along)
+        axis = tuple(r.axis or (ZERO, ZERO, ONE))
+        k = tuple(expand(a - b + c - e) for a, b, c, e in zip(slide_from, leg_end, rod_end,
+                                                            slide_to))
+        # m(p) = k + p d must have a part across the axis for every stroke in the range
+        an, kn, dn = ([self.num(x) for x in v] for v in (axis, k, d))
+        kp = [x - sum(u * w for u, w in zip(kn, an)) * a for x, a in zip(kn, an)]
+        dp = [x - sum(u * w for u, w in zip(dn, an)) * a for x, a in zip(dn, an)]
+        dd = sum(x * x for x in dp)
+        t = 0.0 if dd < 1e-12 else -sum(x * y for x, y in zip(kp, dp)) / dd
+        t = min(max(t, stroke.lo), stroke.hi)
+        if sum((x + t * y) ** 2 for x, y in zip(kp, dp)) < 1e-12:
+            return None
+        origin_joint = Joint(p.name, "rps", base, plat, p.span, p.text, along=d, axis=axis)
+        return Chain(origin_joint, r, p, b, leg, rod, axis, k, d, leg_end, rod_end)
+
+    def finish(self):
+        """A free frame's third axis (w = u x v) that no other equation uses, and no role,
+        eq or section can: its three variables and three equations go, and the axis is
+        u x v wherever a value needs it (a picture). The other equations are in u and v
+        alone, so the configurations are the same, projected, with the same rank
+        conditions (w's rows had multipliers that had to vanish)."""
+        posed = self.posed_classes()
+        turned = {self.class_of.get(k.split(".")[0]) for k in self.required
+                  if k.partition(".")[2] in ("orientation",) + DIRECTIONS}
+        for rep, f in self.frames.items():
+            if f.kind != "free" or f.names is None or rep in posed or rep in turned:
+                continue
+            p, q = self.free_pair(rep)
+            r = 3 - p - q
+            third = {sympy.Symbol(n) for n in f.names[r]}
+            # an eq or limit statement may use a point's or body's coordinates (lowered
+            # after the mechanism, from the quantities): they must not need the axis
+            if any(self.quantities[f"{n}.{x}"].expr.free_symbols & third
+                   for n in self.mentioned for x in self.axes
+                   if f"{n}.{x}" in self.quantities):
+                continue
+            own = [k for k, e in enumerate(self.equations)
+                   if e.origin is f.origin and e.expr.free_symbols & third]
+            if len(own) != 3 or any(e.expr.free_symbols & third for k, e in
+                                    enumerate(self.equations) if k not in own):
+                continue
+            self.equations = [e for k, e in enumerate(self.equations) if k not in own]
+            names = {s.name for s in third}
+            self.variables = [v for v in self.variables if v.name not in names]
+            f.implicit = r
+            cols = f.columns()
+            value = {sympy.Symbol(n): e for n, e in zip(f.names[r], cols[r])}
+            for key, qty in list(self.quantities.items()):
+                e = qty._expr
+                if e is not None and getattr(e, "free_symbols", set()) & third:
+                    self.quantities[key] = Quantity(qty.kind, e.xreplace(value), tuple(
+                        n for n in qty.variables if n not in names))
+                elif qty.variables and set(qty.variables) & names:
+                    self.quantities[key] = Quantity(qty.kind, qty._expr, tuple(
+                        n for n in qty.variables if n not in names), qty.make)
+            self._term_cache.clear()
+            self._coords_cache.clear()
+
+    def written(self, j: Joint) -> Joint:
+        chain = getattr(self, "chains", {}).get(j.name)
+        return j if chain is None or j.kind != "rps" else chain.p
+
+    def _slide(self, chain: Chain):
+        p = sympy.Symbol(chain.p.name)
+        return [kx + p * dx for kx, dx in zip(chain.k, chain.d)]
+
+    def rps_equations(self, j: Joint):
+        chain = self.chains[j.name]
+        a = self.coords(self.world(j.first))
+        b = self.coords(self.world(j.second))
+        diff = [q - p for p, q in zip(a, b)]
+        m = self._slide(chain)
+        origin = Origin("mechanism", f"leg {chain.r.name}-{chain.p.name}-{chain.b.name} "
+                                     "(revolute, prismatic, spherical): its end's height "
+                                     "along the revolute axis and its length",
+                        chain.p.span)
+        axis = self.turn(j.first.body, list(chain.axis))
+        self.eq(dot(diff, axis) - dot(m, chain.axis), origin, "along the axis")
+        self.eq(self.squared_norm(j.second, j.first) - dot(m, m), origin, "length")
+
+    def squared_norm(self, end, start):
+        """|world(end) - world(start)|², with |R v|² = |v|² for each frame term of the
+        difference (a rotation keeps lengths): no squares of a frame's axes where the
+        difference has one rotated vector, as a platform point's offset from its centre."""
+        pe, ps = self.world(end), self.world(start)
+        terms: dict = {}
+        for pos, sign in ((pe, 1), (ps, -1)):
+            for key, vec in pos.terms.items():
+                cur = terms.get(key, [ZERO] * 3)
+                terms[key] = [c + sign * v for c, v in zip(cur, vec)]
+        base = [b - a for a, b in zip(ps.base, pe.base)]
+        fixed = [ZERO] * 3
+        turned = []
+        for (cls, scale), vec in terms.items():
+            if all(v == 0 for v in vec):
+                continue
+            k = scale if scale is not None else ONE
+            if cls is None:
+                fixed = [f + k * v for f, v in zip(fixed, vec)]
+            else:
+                turned.append((k, cls, vec))
+        c = [b + f for b, f in zip(base, fixed)]
+        out = dot(c, c)
+        rotated = [[k * x for x in self.rotate(cls, vec)] for k, cls, vec in turned]
+        for i, (k, cls, vec) in enumerate(turned):
+            out += k ** 2 * dot(vec, vec) + 2 * dot(c, rotated[i])
+            for other in rotated[i + 1:]:
+                out += 2 * dot(rotated[i], other)
+        return out
+
+    def rps_delta(self, j: Joint, second: bool):
+        """B - A = R(base) Rot(axis, θ) m(p): where the base keeps a fixed orientation, its
+        part along the axis is m·axis and the rest a vector across it of length |m⊥| at most
+        (an enclosure per axis); else a ball of radius |m|."""
+        chain = self.chains[j.name]
+        stroke = self.ranges.get(j.name) or self.given_range(j.name)
+        an = [self.num(x) for x in chain.axis]
+        ends = []
+        for t in (stroke.lo, stroke.hi):
+            mv = [self.num(kx) + t * self.num(dx) for kx, dx in zip(chain.k, chain.d)]
+            along = sum(x * y for x, y in zip(mv, an))
+            ends.append((along, math.sqrt(sum(x * x for x in mv)),
+                         math.sqrt(max(0.0, sum(x * x for x in mv) - along * along))))
+        if self.class_of[j.first.body] in self.fixed:
+            lo, hi = min(e[0] for e in ends), max(e[0] for e in ends)
+            across = max(e[2] for e in ends)
+            out = []
+            for ai in an:
+                part = Interval(min(lo * ai, hi * ai), max(lo * ai, hi * ai))
+                out.append(part.widen(across * math.sqrt(max(0.0, 1 - ai * ai))))
+        else:
+            reach = max(e[1] for e in ends)
+            out = [Interval(-reach, reach) for _ in range(3)]
+        if not second:
+            out = [Interval(-i.hi, -i.lo) for i in out]
+        return tuple(out)
+
+    def leg_columns(self, chain: Chain):
+        """The leg's (and the rod's) frame as expressions in the system's variables, for
+        pictures: R(base)·Rot(axis, θ) with θ's cosine and sine from B - A (rational in the
+        stroke: over |m⊥|², which reduce checked is never 0)."""
+        j = chain.joint
+        a = self.coords(self.world(j.first))
+        b = self.coords(self.world(j.second))
+        cols = self.columns(j.first.body)
+        w = [dot(col, [q - p for p, q in zip(a, b)]) for col in cols]  # R(base)ᵀ (B - A)
+        axis = list(chain.axis)
+        m = self._slide(chain)
+        m_across = [x - dot(m, axis) * ax for x, ax in zip(m, axis)]
+        w_across = [x - dot(w, axis) * ax for x, ax in zip(w, axis)]
+        n2 = dot(m_across, m_across)
+        c = dot(w_across, m_across) / n2
+        s = dot(axis, cross(m_across, w_across)) / n2
+        return turned_columns(cols, rotation(axis, c, s))
+
+    def _removed_point(self, body: str, coords) -> tuple:
+        chain = self.removed[body]
+        j = chain.joint
+        cols = self.leg_columns(chain)
+        turn = lambda v: [sum(v[k] * cols[k][i] for k in range(3)) for i in range(3)]  # noqa: E731
+        if body == chain.leg:
+            at, ref = self.coords(self.world(j.first)), chain.leg_end
+        else:
+            at, ref = self.coords(self.world(j.second)), chain.rod_end
+        return tuple(x + t for x, t in zip(at, turn([c - r for c, r in zip(coords, ref)])))
+
+    def draw_at(self, anchor) -> tuple:
+        if anchor.body in getattr(self, "removed", {}):
+            return self._removed_point(anchor.body, anchor.coords)
+        return super().draw_at(anchor)
+
+    def draw_turn(self, body: str, vec) -> tuple:
+        if body in getattr(self, "removed", {}):
+            cols = self.leg_columns(self.removed[body])
+            return tuple(sum(vec[k] * cols[k][i] for k in range(3)) for i in range(3))
+        return super().draw_turn(body, vec)
+
+    def locate(self, body: str, coords) -> tuple:
+        if body in getattr(self, "removed", {}):
+            return self._removed_point(body, tuple(sympy.Float(c, 17) if not isinstance(
+                c, sympy.Basic) else c for c in coords))
+        return super().locate(body, coords)
 
     def orientation(self):
         m = self.m
@@ -262,7 +543,9 @@ class SpatialLowering(Lowering):
                 bodies = (j.first.body,)
             for b in bodies:
                 self.need_low(self.class_of[b])
-            if j.kind in ("leg", "rod"):
+            if j.kind == "rps":
+                self.need_low(self.class_of[j.first.body])
+            if j.kind in ("leg", "rod", "rps"):
                 for end in (j.first, j.second):
                     for cls, _ in self.world(end).terms:
                         if cls is not None:
@@ -350,7 +633,10 @@ class SpatialLowering(Lowering):
     def class_angle_names(self) -> dict:
         """body -> the names of its frame's nine variables, or None for a fixed one."""
         out = {}
-        for b in self.m.bodies:
+        for b in self.model.bodies:
+            if b.name in getattr(self, "removed", {}):
+                out[b.name] = None  # a chain's middle body: no frame of its own (reduce)
+                continue
             f = self.frames[self.class_of[b.name]]
             out[b.name] = None if f.names is None else tuple(n for axis in f.names for n in axis)
         return out

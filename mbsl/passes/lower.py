@@ -344,8 +344,17 @@ class _Lowerer:
         required, soft, roles = self.required_quantities()
         bounds = self.bound_ranges()
         limits = self.joint_limits()
+        # the elements an eq or limit statement names: they must stay in the lowered model
+        mentioned = set()
+        for st in self.program.statements:
+            if isinstance(st, (S.EqStmt, S.LimitStmt)):
+                for side in (getattr(st, "lhs", None), getattr(st, "rhs", None),
+                             getattr(st, "target", None)):
+                    if side is not None and not isinstance(side, S.Rotation):
+                        mentioned |= {n.name.split(".")[0] for n in _names(side)}
         low = GEOMETRIES[model.geometry](model, required, bounds, limits, self.const_values,
-                                         self.file, soft, frozenset(roles)).run()
+                                         self.file, soft, frozenset(roles),
+                                         frozenset(mentioned)).run()
         self.lowering = low
         # the angles in the order of their variables, so the circles follow the variables
         # (as in a file of equations, where both follow the declarations)
