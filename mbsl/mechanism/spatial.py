@@ -631,14 +631,16 @@ class SpatialLowering(Lowering):
         return sympy.Symbol(a.cos), sympy.Symbol(a.sin)
 
     def class_angle_names(self) -> dict:
-        """body -> the names of its frame's nine variables, or None for a fixed one."""
+        """body -> the names of its frame's variables (nine, or six where the third axis is
+        left out: finish), or None for a fixed one."""
         out = {}
         for b in self.model.bodies:
             if b.name in getattr(self, "removed", {}):
                 out[b.name] = None  # a chain's middle body: no frame of its own (reduce)
                 continue
             f = self.frames[self.class_of[b.name]]
-            out[b.name] = None if f.names is None else tuple(n for axis in f.names for n in axis)
+            out[b.name] = None if f.names is None else tuple(
+                n for k, axis in enumerate(f.names) if k != f.implicit for n in axis)
         return out
 
     def columns(self, body_or_class: str):
