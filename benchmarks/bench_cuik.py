@@ -69,7 +69,8 @@ CASES = (
     Case("linear_delta", EXAMPLES / "linear_delta.mbs", BENCH / "twins" / "linear_delta_eq.mbs",
          0.05),
     # the 3-RPS, singular w.r.t. the strokes on the section P.z = 1, against its platform
-    # pose and its legs' planes and lengths by hand
+    # pose and its legs' planes and lengths by hand (the slow one: about 5 CPU minutes a
+    # run, by hand too)
     Case("three_rps", EXAMPLES / "three_rps.mbs", BENCH / "twins" / "three_rps_eq.mbs", 0.05),
     # the five-bar by its joints, singular w.r.t. the inputs, against five_bar.mbs
     Case("five_bar_joints", EXAMPLES / "five_bar_joints.mbs", EXAMPLES / "five_bar.mbs", 0.1),
