@@ -7,7 +7,11 @@ source checkout they are the top-level ``grammar/`` and ``templates/``.
 
 from __future__ import annotations
 
+import hashlib
+import os
+import sys
 from pathlib import Path
+from typing import Optional
 
 _PACKAGE = Path(__file__).resolve().parent
 
@@ -25,3 +29,33 @@ def grammar_path(name: str = "mbsl.lark") -> Path:
 
 def templates_dir() -> Path:
     return _find("templates")
+
+
+def cache_dir() -> Optional[Path]:
+    """mbsl's folder of derived files, $XDG_CACHE_HOME/mbsl or ~/.cache/mbsl, made if
+    missing; None where it cannot be (no home, a read-only one)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = Path(base) / "mbsl"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return folder if os.access(folder, os.W_OK | os.R_OK | os.X_OK) else None
+
+
+def lark_parser(name: str = "mbsl.lark", **options):
+    """Lark(grammar name, **options), its LALR tables cached (Lark's cache=, a file in
+    cache_dir()): building them from the grammar is 70 ms of every mbslc run, loading them
+    5. Lark checks the file against a hash of the grammar, the options and its own version,
+    and builds the tables anew (rewriting the file) where they differ or the file cannot be
+    read; without a cache folder (a read-only home) it builds them every time. The file is
+    in the user's folder, not the package's: an installed package may be read-only."""
+    from lark import Lark
+    text = grammar_path(name).read_text(encoding="utf-8")
+    folder = cache_dir()
+    cache = False
+    if folder is not None:  # one file per grammar and options: parsers do not overwrite
+        key = hashlib.sha256(repr(sorted(options.items())).encode("utf-8")).hexdigest()[:12]
+        cache = str(folder / f"{Path(name).stem}-{key}-py{sys.version_info[0]}"
+                             f"{sys.version_info[1]}.lark")
+    return Lark(text, cache=cache, **options)

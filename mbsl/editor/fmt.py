@@ -35,7 +35,7 @@ from lark import Lark, Token, Tree
 
 from ..errors import MbslError
 from ..frontend.mbs import normalize_line_ends, parse
-from ..resources import grammar_path
+from ..resources import lark_parser
 
 INDENT = "    "
 _TIGHT = (False, False)
@@ -82,8 +82,8 @@ LAYOUT: dict[str, dict[str, tuple[bool, bool]]] = {
 @lru_cache(maxsize=1)
 def _full_parser() -> Lark:
     """The front end's grammar, every token kept (brackets, commas, '**' or '^')."""
-    return Lark(grammar_path().read_text(encoding="utf-8"), parser="lalr", lexer="basic",
-                propagate_positions=True, maybe_placeholders=True, keep_all_tokens=True)
+    return lark_parser(parser="lalr", lexer="basic", propagate_positions=True,
+                       maybe_placeholders=True, keep_all_tokens=True)
 
 
 def grammar_rule_names() -> set[str]:

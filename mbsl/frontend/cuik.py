@@ -42,7 +42,7 @@ from lark.exceptions import (UnexpectedCharacters, UnexpectedEOF, UnexpectedInpu
 from ..algebra import MAX_MAGNITUDE, is_zero_value, number_text, power_size, real_value
 from ..errors import MbslError, Note, Span, warning
 from ..ir import Constant, Equation, Origin, System, Variable, file_stem
-from ..resources import grammar_path
+from ..resources import lark_parser
 from ..syntax import span_text
 from .mbs import check_depth, check_number
 
@@ -74,8 +74,8 @@ KNOWN_HEADERS = ("[CONSTANTS]", "[SYSTEM VARS]", "[SECONDARY VARS]", "[DUMMY VAR
 
 @lru_cache(maxsize=1)
 def _parser() -> Lark:
-    return Lark(grammar_path("cuik.lark").read_text(encoding="utf-8"), parser="lalr",
-                propagate_positions=True, maybe_placeholders=True)
+    return lark_parser("cuik.lark", parser="lalr", propagate_positions=True,
+                       maybe_placeholders=True)
 
 
 def _span(file: str, m) -> Span:

@@ -20,7 +20,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from .. import syntax as S
 from ..errors import MbslError, Note, Span
-from ..resources import grammar_path
+from ..resources import lark_parser
 
 KEYWORDS = frozenset(
     "mechanism const angle var eq limit output input singular wrt in as outputs inputs none "
@@ -46,8 +46,8 @@ def _parser() -> Lark:
     # The basic lexer (not the contextual one): with the contextual lexer a
     # misspelt keyword in a state that accepts no name ("varr") would lex as
     # the keyword plus a name ("var" "r") and the error would land elsewhere.
-    return Lark(grammar_path().read_text(encoding="utf-8"), parser="lalr", lexer="basic",
-                propagate_positions=True, maybe_placeholders=True)
+    return lark_parser(parser="lalr", lexer="basic", propagate_positions=True,
+                       maybe_placeholders=True)
 
 
 def _span(file: str, meta_or_token) -> Span:
@@ -707,9 +707,8 @@ def section_file(index: int) -> str:
 def _section_parser() -> Lark:
     # both start rules: the lexer then knows every keyword, exactly as the file's parser
     # does, and a keyword in the flag is the same error as in a file
-    return Lark(grammar_path().read_text(encoding="utf-8"), parser="lalr", lexer="basic",
-                propagate_positions=True, maybe_placeholders=True,
-                start=["start", "section_items"])
+    return lark_parser(parser="lalr", lexer="basic", propagate_positions=True,
+                       maybe_placeholders=True, start=["start", "section_items"])
 
 
 def _section_syntax_error(file: str, text: str, err: UnexpectedInput) -> MbslError:
