@@ -214,6 +214,7 @@ class NumericSystem:
     _f: Optional[Callable] = None  # the residuals alone, for a large system (see from_system)
     _poly: Optional[_Polynomials] = None  # polynomial equations: evaluated without _fj
     _csr: Optional[tuple] = None  # J_sparse's order of the entries and CSR structure
+    _normal: Optional[tuple] = None  # normal_matrix's pairs of entries
 
     @classmethod
     def from_system(cls, system: System, equations: Optional[Sequence[int]] = None,
@@ -319,6 +320,41 @@ class NumericSystem:
         else:
             entries = np.array(self._fj(*x.tolist()), dtype=float).reshape(-1)[self.m:]
         return csr_matrix((entries[order], indices, indptr), shape=(self.m, self.n))
+
+    def J_entries(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """F(x) and the non-zero entries of J(x), at (_rows, _cols), from one evaluation:
+        for a large system's Newton steps and products, without a scipy.sparse matrix (its
+        construction and products cost more than the arithmetic at 736 entries)."""
+        if self._poly is not None:
+            return self._poly.values(np.asarray(x, dtype=float))
+        values = np.array(self._fj(*x.tolist()), dtype=float).reshape(-1)
+        return values[:self.m], values[self.m:]
+
+    def J_times(self, entries: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """J v from J's entries (J_entries)."""
+        return np.bincount(self._rows, entries * v[self._cols], minlength=self.m)
+
+    def JT_times(self, entries: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Jᵀ w from J's entries."""
+        return np.bincount(self._cols, entries * w[self._rows], minlength=self.n)
+
+    def normal_matrix(self, entries: np.ndarray) -> np.ndarray:
+        """J Jᵀ, dense, from J's entries: each product of two entries of one column added
+        into its place (the pairs found once)."""
+        if self._normal is None:
+            order = np.argsort(self._cols, kind="stable")
+            bounds = np.searchsorted(self._cols[order], np.arange(self.n + 1))
+            ps, qs = [], []
+            for j in range(self.n):
+                g = order[bounds[j]:bounds[j + 1]]
+                ps.append(np.repeat(g, len(g)))
+                qs.append(np.tile(g, len(g)))
+            p = np.concatenate(ps) if ps else np.zeros(0, dtype=int)
+            q = np.concatenate(qs) if qs else np.zeros(0, dtype=int)
+            self._normal = (p, q, self._rows[p] * self.m + self._rows[q])
+        p, q, target = self._normal
+        return np.bincount(target, entries[p] * entries[q],
+                           minlength=self.m * self.m).reshape(self.m, self.m)
 
     def FJ_many(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """FJ at each row of X: F (k, m) and J (k, m, n), from one call of the lambdified
@@ -436,23 +472,42 @@ def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(jac.toarray() if sparse else jac, -f, rcond=None)[0]
 
 
+def sparse_min_norm_step(num: NumericSystem, entries: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """min_norm_step(J, f) from J's non-zero entries (NumericSystem.J_entries): J Jᵀ
+    assembled dense from the entries' products, the products with J and Jᵀ by the entries
+    (no scipy.sparse matrix: on the 6-UPS its construction and products cost more than
+    the solve); the SVD's least-squares step where the normal equations fail."""
+    m, n = num.m, num.n
+    if 0 < m <= n:
+        try:
+            dx = -num.JT_times(entries, solve(num.normal_matrix(entries), f))
+        except np.linalg.LinAlgError:
+            dx = None
+        if dx is not None and np.all(np.isfinite(dx)) and \
+                np.linalg.norm(num.J_times(entries, dx) + f) <= 1e-6 * (np.linalg.norm(f) + 1e-300):
+            return dx
+    jac = np.zeros((m, n))
+    jac[num._rows, num._cols] = entries
+    return np.linalg.lstsq(jac, -f, rcond=None)[0]
+
+
 def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
                   clip: bool = False, sparse: bool = False) -> np.ndarray:
     """Minimum-norm Newton steps (Gauss-Newton on an under-determined system); with clip,
     each iterate is projected on the ranges (a bounded Gauss-Newton). With sparse (a large
-    system), J is the sparse one, evaluated only where F is not yet small (on the 6-UPS the
+    system), the steps from J's non-zero entries (sparse_min_norm_step: on the 6-UPS the
     dense J Jᵀ cost more than the solve)."""
     for _ in range(iterations):
         if sparse:
-            f = num.F(x)
+            f, entries = num.J_entries(x)
             if np.max(np.abs(f), initial=0.0) < 1e-14:
                 break
-            jac = num.J_sparse(x)
+            dx = sparse_min_norm_step(num, entries, f)
         else:
             f, jac = num.FJ(x)
             if np.max(np.abs(f), initial=0.0) < 1e-14:
                 break
-        dx = min_norm_step(jac, f)
+            dx = min_norm_step(jac, f)
         x = x + dx
         if clip:
             x = np.clip(x, num.lo, num.hi)
@@ -469,7 +524,7 @@ def newton_polish_many(num: NumericSystem, X: np.ndarray, iterations: int = 8,
     as newton_polish stops them); for a few hundred starts it costs about what a few
     cost one at a time."""
     X = np.array(X, dtype=float)
-    if num.n > LARGE and hasattr(num, "J_sparse"):
+    if num.n > LARGE and hasattr(num, "J_entries"):
         return np.array([newton_polish(num, x, iterations, clip, sparse=True)
                          for x in X]).reshape(X.shape)
     if len(X) < 2 or not hasattr(num, "FJ_many"):

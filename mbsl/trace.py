@@ -436,28 +436,55 @@ def _chord(num: NumericSystem, y0: np.ndarray, t: np.ndarray, frozen: _Frozen,
     return None
 
 
-def _frozen_tangent(J: np.ndarray, t: np.ndarray, frozen: _Frozen) -> tuple[np.ndarray, float]:
-    """_tangent_sign(J, t) from the frozen factors M: [J; t] v = e_n by three steps of
+def _frozen_tangent(num: NumericSystem, y: np.ndarray, J: Optional[np.ndarray], t: np.ndarray,
+                    frozen: _Frozen) -> tuple[np.ndarray, float]:
+    """_tangent_sign(J(y), t) from the frozen factors M: [J; t] v = e_n by three steps of
     iterative refinement, kept where the residuals fall by a factor 10 a step (M⁻¹[J; t]
     near the identity: det [J; t] has M's sign) to 1e-6 of v (the tangent good to about
     1e-6 times the condition number, enough to predict and to orient); else the factors
-    are made anew from [J; t] and the tangent is exact."""
-    n = J.shape[1]
-    A = np.vstack([J, t])
+    are made anew from [J; t] and the tangent is exact. J is J(y) where the caller has it
+    (the Newton corrector's), else None: the refinement's products then take J's non-zero
+    entries (736 of 185 x 186 on the 6-UPS), and the dense [J; t] is made only to factor.
+    (A fourth and fifth step instead of new factors: 3,405 factorizations instead of 6,830
+    on the 6-UPS, but the chord steps after them, with older factors, took 15 % more
+    solves; no faster.)"""
+    n = num.n
     e = np.zeros(n)
     e[-1] = 1.0
+    if J is None and not hasattr(num, "J_entries"):  # (a _Section)
+        J = num.J(y)
     if frozen.lu is not None:
+        if J is None:
+            entries = num.J_entries(y)[1]
+
+            def residual(v):
+                r = -np.append(num.J_times(entries, v), t @ v)
+                r[-1] += 1.0
+                return r
+        else:
+            A = np.vstack([J, t])
+
+            def residual(v):
+                return e - A @ v
         v = frozen.solve(e)
-        first = last = np.linalg.norm(e - A @ v)
-        for _ in range(3):
-            r = e - A @ v
+        r = residual(v)
+        first = np.linalg.norm(r)
+        for k in range(3):
+            if k:
+                r = residual(v)
             last = np.linalg.norm(r)
             v = v + frozen.solve(r)
-        r = np.linalg.norm(e - A @ v)
+        r = np.linalg.norm(residual(v))
         size = np.linalg.norm(v)
         if np.isfinite(r) and r <= 0.1 * last and last <= 0.1 * first and \
                 r <= 1e-6 * size and size < 1e6:
             return v / size, frozen.sign
+    if J is None:
+        _, A = num.FJ(y, extra=1)
+        J = A[:num.m]
+    else:
+        A = np.vstack([J, t])
+    A[num.m] = t
     if frozen.factor(A):
         v = frozen.solve(e)
         if np.all(np.isfinite(v)) and np.linalg.norm(v) < 1e6:
@@ -471,16 +498,30 @@ class _Traced:
 
     def __init__(self, n: int):
         self.chunks: list[np.ndarray] = []
-        self.tree = None
+        self.tree = None  # the k-d tree of the first chunks
+        self.in_tree = 0  # how many chunks it holds
+        self.recent = None  # the k-d tree of the others, where there are
+        self.size = 0  # points in self.tree
 
     def add(self, points: np.ndarray) -> None:
+        """The recent chunks have a tree of their own, merged into the first one once they
+        hold a quarter as many points: each curve added rebuilt the tree of all the points
+        (82 trees of up to 19,000 points on the 6-UPS, 5 % of its trace)."""
         from scipy.spatial import cKDTree
         self.chunks.append(points)
-        self.tree = cKDTree(np.vstack(self.chunks))
+        recent = self.chunks[self.in_tree:]
+        if 4 * sum(len(c) for c in recent) >= self.size:
+            self.tree = cKDTree(np.vstack(self.chunks))
+            self.in_tree = len(self.chunks)
+            self.size = len(self.tree.data)
+            self.recent = None
+        else:
+            self.recent = cKDTree(np.vstack(recent))
 
     def near(self, x: np.ndarray, r: float) -> bool:
-        return self.tree is not None and bool(self.tree.query_ball_point(x, r, p=2.0,
-                                                                         return_length=True))
+        return any(tree is not None and bool(tree.query_ball_point(x, r, p=2.0,
+                                                                   return_length=True))
+                   for tree in (self.tree, self.recent))
 
 
 def _orientation(J: np.ndarray, t: np.ndarray) -> float:
@@ -523,7 +564,7 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
         ok = y is not None
         if ok:
             if frozen is not None:
-                t_new, new_sign = _frozen_tangent(num.J(y) if Jy is None else Jy, t, frozen)
+                t_new, new_sign = _frozen_tangent(num, y, Jy, t, frozen)
             else:
                 t_new, new_sign = _tangent_sign(Jy, t)
             ok = t_new @ t > 0.5  # no jump to another branch
@@ -817,8 +858,15 @@ def walked_dimension(num: NumericSystem, piece: np.ndarray, samples: int = 9) ->
     (a walk on a surface: trace_faces' walks with a variable at its bound may run on
     one)."""
     idx = np.unique(np.linspace(0, len(piece) - 1, min(len(piece), samples)).round().astype(int))
-    high = [k for k in idx if local_dimension(num, piece[k]) >= 2]
-    if 2 * len(high) <= len(idx):
+    high, low = [], 0
+    for k in idx:  # (each a rank: an SVD, 2 ms at 186 variables) until the answer is 1
+        if local_dimension(num, piece[k]) >= 2:
+            high.append(k)
+        else:
+            low += 1
+            if 2 * low >= len(idx):  # at most half of them high
+                return 1
+    if 2 * low >= len(idx):  # (no point)
         return 1
     seen = Counter(observed_dimension(num, piece[k]) for k in high[len(high) // 2:][:3])
     return max(seen.most_common(), key=lambda item: (item[1], item[0]))[0]
@@ -843,16 +891,13 @@ def components(num: NumericSystem, pieces: list, radius: float,
         return []
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
 
     q = [k for k in range(num.n) if k not in set(num.multipliers)] or list(range(num.n))
     points = np.vstack([p[:, q] for p in pieces])
     owner = np.concatenate([np.full(len(p), i) for i, p in enumerate(pieces)])
     dims = None if dims is None else np.asarray(dims, dtype=int)
     wide = dims is not None and bool(np.any(dims == 2))
-    pairs = cKDTree(points).query_pairs(2 * radius if wide else radius,
-                                        output_type="ndarray")
-    pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+    pairs = _pairs_within(points, owner, 2 * radius if wide else radius)
     a, b = owner[pairs[:, 0]], owner[pairs[:, 1]]
     if dims is not None:
         keep = dims[a] == dims[b]
@@ -865,6 +910,30 @@ def components(num: NumericSystem, pieces: list, radius: float,
     _, raw = connected_components(graph, directed=False)
     order: dict[int, int] = {}
     return [order.setdefault(int(r), len(order)) for r in raw]
+
+
+PROJECTED = 16  # coordinates of the k-d tree that finds candidate pairs (_pairs_within)
+
+
+def _pairs_within(points: np.ndarray, owner: np.ndarray, radius: float) -> np.ndarray:
+    """The pairs (i, j) of points of different owners at distance at most radius, as an
+    array of shape (k, 2). Where the points have more than PROJECTED coordinates, the
+    candidates are the pairs that close in the PROJECTED coordinates of widest spread (a
+    k-d tree is little better than all pairs in many dimensions: on the 6-UPS, 96 of them,
+    1.0 s for its 18,859 points, against 0.3 s so), each checked in all of them; the whole
+    tree where the candidates are too many."""
+    from scipy.spatial import cKDTree
+    if points.shape[1] > PROJECTED:
+        keep = np.argsort(-np.ptp(points, axis=0), kind="stable")[:PROJECTED]
+        pairs = cKDTree(points[:, keep]).query_pairs(radius, output_type="ndarray")
+        pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+        if len(pairs) <= 50 * len(points):
+            pairs = pairs[owner[pairs[:, 0]] != owner[pairs[:, 1]]]
+            d = points[pairs[:, 0]] - points[pairs[:, 1]]
+            return pairs[np.einsum("ij,ij->i", d, d) <= radius * radius]
+    pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
+    pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+    return pairs[owner[pairs[:, 0]] != owner[pairs[:, 1]]]
 
 
 def follow(num: NumericSystem, x: np.ndarray, step: float, traced: _Traced,

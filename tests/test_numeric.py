@@ -454,6 +454,19 @@ def test_polynomial_evaluation_equals_lambdified_code(name, monkeypatch):
         assert np.allclose(num.F(x), f, rtol=0, atol=1e-15)
         assert np.allclose(Fm[k], f, rtol=0, atol=1e-14) and np.allclose(Jm[k], jac, atol=1e-14)
         assert np.array_equal(num.J_sparse(x).toarray(), jac)
+        for n_ in (num, ref):  # a large system's Newton step from J's non-zero entries
+            fe, entries = n_.J_entries(x)
+            dense = np.zeros((n_.m, n_.n))
+            dense[n_._rows, n_._cols] = entries
+            assert np.allclose(fe, n_.F(x), rtol=1e-13, atol=1e-13)  # (a large lambdified
+            assert np.array_equal(dense, n_.J(x))  # system's F is a function of its own)
+            v = rng.standard_normal(n_.n)
+            assert np.allclose(n_.J_times(entries, v), dense @ v, rtol=1e-13, atol=1e-12)
+            assert np.allclose(n_.JT_times(entries, fe), dense.T @ fe, rtol=1e-13, atol=1e-12)
+            assert np.allclose(n_.normal_matrix(entries), dense @ dense.T, rtol=1e-13,
+                               atol=1e-12)
+            assert np.allclose(numeric.sparse_min_norm_step(n_, entries, fe),
+                               numeric.min_norm_step(dense, fe), rtol=1e-8, atol=1e-10)
 
 
 def test_non_polynomial_equations_are_lambdified():
