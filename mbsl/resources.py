@@ -32,10 +32,11 @@ def templates_dir() -> Path:
 
 
 def cache_dir() -> Optional[Path]:
-    """mbsl's folder of derived files, $XDG_CACHE_HOME/mbsl or ~/.cache/mbsl, made if
-    missing; None where it cannot be (no home, a read-only one)."""
+    """The folder of the parsers' tables, $XDG_CACHE_HOME/mbslc/parsers or
+    ~/.cache/mbslc/parsers (beside mbslc sweep's results), made if missing; None where it
+    cannot be (no home, a read-only one)."""
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    folder = Path(base) / "mbsl"
+    folder = Path(base) / "mbslc" / "parsers"
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:

@@ -15,19 +15,19 @@ OPTIONS = dict(parser="lalr", lexer="basic", propagate_positions=True,
 def test_cached_tables_parse_as_built_ones(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     built = resources.lark_parser(**OPTIONS)
-    files = list((tmp_path / "mbsl").iterdir())
+    files = list((tmp_path / "mbslc" / "parsers").iterdir())
     assert len(files) == 1 and files[0].suffix == ".lark"
     loaded = resources.lark_parser(**OPTIONS)  # from the file
     assert loaded.parse(TEXT) == built.parse(TEXT)
     # other options, another file: two parsers do not overwrite each other's tables
     resources.lark_parser(start=["start", "section_items"], **OPTIONS)
-    assert len(list((tmp_path / "mbsl").iterdir())) == 2
+    assert len(list((tmp_path / "mbslc" / "parsers").iterdir())) == 2
 
 
 def test_a_damaged_cache_file_is_rebuilt(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     resources.lark_parser(**OPTIONS)
-    (path,) = (tmp_path / "mbsl").iterdir()
+    (path,) = (tmp_path / "mbslc" / "parsers").iterdir()
     path.write_bytes(path.read_bytes()[:1000])  # a write cut short
     assert resources.lark_parser(**OPTIONS).parse(TEXT).data == "start"
     assert path.stat().st_size > 1000
