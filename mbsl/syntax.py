@@ -166,14 +166,15 @@ class PointDef:
 
 @dataclass(frozen=True)
 class JointOption:
-    kind: str  # "axis", "along", "axes", "length" or "as"
-    values: tuple  # Vectors (axis, along, axes), an Expr (length), two Idents (as)
+    kind: str  # "axis", "along", "axes", "length", "normal", "corners" or "as"
+    values: tuple  # Vectors (axis, along, axes, normal, corners), an Expr (length), two
+    #                Idents (as)
     span: Span
 
 
 @dataclass(frozen=True)
 class JointStmt:
-    kind: str  # "revolute", "prismatic", "spherical", "universal", "leg", "rod"
+    kind: str  # "revolute", "prismatic", "spherical", "universal", "leg", "rod", "patch"
     name: Ident
     first: End
     second: End

@@ -72,7 +72,7 @@ m.mbs:4:1: error: unknown statement 'limt'; did you mean 'limit'?
     pytest.param(
         H + 'foo x = y\n',
         """\
-m.mbs:4:1: error: unknown statement 'foo'; a statement begins with mechanism, const, angle, var, eq, limit, output, input, singular, planar, spatial, body, point, revolute, prismatic, spherical, universal, leg, rod, bound, section
+m.mbs:4:1: error: unknown statement 'foo'; a statement begins with mechanism, const, angle, var, eq, limit, output, input, singular, planar, spatial, body, point, revolute, prismatic, spherical, universal, leg, rod, patch, bound, section
     4 | foo x = y
       | ^~~
 """,
@@ -572,7 +572,7 @@ m.mbs:5:1: error: 'wrt' cannot begin a statement; write 'singular wrt ...'
     pytest.param(
         H + 'eq x = y\nin [0, 1]\n',
         """\
-m.mbs:5:1: error: 'in' cannot begin a statement; a statement begins with mechanism, const, angle, var, eq, limit, output, input, singular, planar, spatial, body, point, revolute, prismatic, spherical, universal, leg, rod, bound, section
+m.mbs:5:1: error: 'in' cannot begin a statement; a statement begins with mechanism, const, angle, var, eq, limit, output, input, singular, planar, spatial, body, point, revolute, prismatic, spherical, universal, leg, rod, patch, bound, section
     5 | in [0, 1]
       | ^~
 """,
@@ -588,7 +588,7 @@ m.mbs:5:1: error: 'outputs' cannot begin a statement; did you mean 'output'?
     pytest.param(
         H + 'eq x = y\n2 = x\n',
         """\
-m.mbs:5:1: error: unexpected '2' at the start of a statement; a statement begins with mechanism, const, angle, var, eq, limit, output, input, singular, planar, spatial, body, point, revolute, prismatic, spherical, universal, leg, rod, bound, section
+m.mbs:5:1: error: unexpected '2' at the start of a statement; a statement begins with mechanism, const, angle, var, eq, limit, output, input, singular, planar, spatial, body, point, revolute, prismatic, spherical, universal, leg, rod, patch, bound, section
     5 | 2 = x
       | ^
 """,

@@ -66,7 +66,7 @@ LAYOUT: dict[str, dict[str, tuple[bool, bool]]] = {
     "body_item": {}, "translating": {}, "point_stmt": {}, "point_item": {}, "end": {},
     "end_point": {}, "end_coords": _CALL, "joint_stmt": {}, "joint_kind": {},
     "joint_option": {}, "axis_option": {}, "along_option": {}, "axes_option": {},
-    "length_option": {}, "as_option": {}, "vector": {}, "bound_stmt": {}, "bound_item": {},
+    "length_option": {}, "normal_option": {}, "corners_option": {}, "as_option": {}, "vector": {}, "bound_stmt": {}, "bound_item": {},
     "section_stmt": {}, "section_item": {}, "section_orientation": {}, "rotation": {},
     "rot_identity": {}, "rot_product": {}, "rot_factor": _CALL, "rot_axis": {},
     "rot_axis_name": {},

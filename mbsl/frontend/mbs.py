@@ -25,20 +25,20 @@ from ..resources import grammar_path
 KEYWORDS = frozenset(
     "mechanism const angle var eq limit output input singular wrt in as outputs inputs none "
     # spec/mbsl-mechanisms.md section 1
-    "planar spatial body translating point revolute prismatic spherical universal leg rod axis "
-    "axes along length bound section identity rot".split()
+    "planar spatial body translating point revolute prismatic spherical universal leg rod patch "
+    "axis axes along length normal corners bound section identity rot".split()
 )
 
 #: The keywords that are names too wherever a name may stand (grammar rule ident): the
 #: mechanism statements' words, which the parser tells from names by their position.
 SOFT_KEYWORDS = frozenset(
-    "planar spatial body translating point revolute prismatic spherical universal leg rod axis "
-    "axes along length bound section".split()
+    "planar spatial body translating point revolute prismatic spherical universal leg rod patch "
+    "axis axes along length normal corners bound section".split()
 )
 
 STATEMENT_KEYWORDS = ("mechanism", "const", "angle", "var", "eq", "limit", "output", "input",
                       "singular", "planar", "spatial", "body", "point", "revolute", "prismatic",
-                      "spherical", "universal", "leg", "rod", "bound", "section")
+                      "spherical", "universal", "leg", "rod", "patch", "bound", "section")
 
 
 @lru_cache(maxsize=1)
@@ -214,6 +214,8 @@ class _ToSyntax(Transformer_NonRecursive):
     along_option = _option("along")
     axes_option = _option("axes")
     length_option = _option("length")
+    normal_option = _option("normal")
+    corners_option = _option("corners")
     as_option = _option("as")
 
     @v_args(meta=True)
@@ -410,7 +412,7 @@ _STATEMENT_ALIASES = {
 _STATEMENT_ALIASES.update({"joints": _STATEMENT_ALIASES["joint"],
                            "links": _STATEMENT_ALIASES["link"],
                            "bodies": _STATEMENT_ALIASES["link"].replace("rigid body", "body")})
-_JOINT_KINDS = ("revolute", "prismatic", "spherical", "universal", "leg", "rod")
+_JOINT_KINDS = ("revolute", "prismatic", "spherical", "universal", "leg", "rod", "patch")
 _LISTS = {"body": "bodies", "output": "names", "input": "names", "point": "points",
           "const": "constants", "var": "variables", "angle": "angles", "bound": "bounds"}
 

@@ -959,10 +959,6 @@ class _Writer:
             raise MbslError("no [LINKS]: a mechanism needs links (the first is the ground)",
                             file=self.file)
         for j in w.joints:
-            if j.kind == "in_patch":
-                raise self.error("'in_patch' (a point of one link on a ruled surface of "
-                                 "another, with patch coordinates as variables) has no MBSL "
-                                 "counterpart", j.token)
             for what, t in j.extra:
                 raise self.error(f"{what} cannot be expressed", t)
             if j.kind in ("revolute", "prismatic", "sph_prs_sph") and j.range is not None \
@@ -1267,6 +1263,16 @@ class _Writer:
                 self.emit(f"leg {name}: {ea} -- {eb}", j.token, f"sph_prs_sph {j.name}", j.end)
                 lo, hi = j.range
                 limits.append((j, name, f"limit {name} in [{num(lo)}, {num(hi)}]"))
+            elif j.kind == "in_patch":
+                d = _vsub(j.points[1], j.points[0])
+                if _norm(d) < TOL:
+                    raise self.error("in_patch joint with a null normal (its two points on "
+                                     f"'{a}' coincide; CuikSuite refuses it too)", j.token)
+                normal = axis_in(a, _unit(d))
+                corners = ", ".join(self.vec(self.local(b, c)) for c in j.points[3:6])
+                self.emit(f"patch {name}: {ea} -- {eb} normal {self.vec(normal)} corners "
+                          f"{corners}", j.token, f"in_patch {a} -- {b}: the patch's "
+                          f"coordinates {name}_u, {name}_v", j.end)
         for j, name, text in limits:
             if text:
                 self.emit(text, j.range_token, f"the range of {name}")

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 from ..errors import MbslError, Span
-from .model import GROUND, JOINT_VARIABLE, Model, ModelBuilder  # noqa: F401
+from .model import GROUND, JOINT_VARIABLE, PATCH_PARAMETERS, Model, ModelBuilder  # noqa: F401
 from .lowering import Quantity  # noqa: F401
 from .planar import PlanarLowering  # noqa: F401
 from .spatial import DIRECTIONS, SpatialLowering  # noqa: F401
@@ -116,6 +116,11 @@ class Names:
         base, _, k = name.rpartition("_")
         return k in ("1", "2") and base in self.joints and self.joints[base][0] == "universal"
 
+    def patch_parameter(self, name: str) -> bool:
+        """J_u or J_v of a patch joint J."""
+        base, _, k = name.rpartition("_")
+        return k in PATCH_PARAMETERS and base in self.joints and self.joints[base][0] == "patch"
+
     def is_distance_joint(self, name: str) -> bool:
         return name in self.joints and JOINT_VARIABLE[self.joints[name][0]] == "distance"
 
@@ -125,7 +130,8 @@ class Names:
 
     def is_element(self, name: str) -> bool:
         return name == GROUND and self.geometry is not None or name in self.bodies \
-            or name in self.points or name in self.joints or self.universal_angle(name)
+            or name in self.points or name in self.joints or self.universal_angle(name) \
+            or self.patch_parameter(name)
 
     def key(self, name: str, span: Optional[Span], file: str) -> Optional[str]:
         """The quantity a name stands for ("P.x", "B.angle", "J", "P", "B"), None if the
@@ -134,7 +140,7 @@ class Names:
             return None
         if "." not in name:
             if name in self.joints or name in self.points or name in self.bodies \
-                    or self.universal_angle(name):
+                    or self.universal_angle(name) or self.patch_parameter(name):
                 return name
             if name == GROUND:
                 return name

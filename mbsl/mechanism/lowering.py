@@ -30,7 +30,7 @@ import sympy
 from ..algebra import expand, real_value
 from ..errors import MbslError, Note
 from ..ir import Angle, Equation, Origin, Variable
-from .model import GROUND, Joint, Model
+from .model import GROUND, PATCH_PARAMETERS, Joint, Model
 
 ZERO = sympy.Integer(0)
 ONE = sympy.Integer(1)
@@ -354,6 +354,11 @@ class Lowering:
     def held_box(self, root: str):
         best = None
         for j in self.m.joints:
+            if j.kind == "patch":
+                held = self.patch_held_box(j, root)
+                if held is not None:
+                    best = held if best is None else tuple(a.meet(b) for a, b in zip(best, held))
+                continue
             if j.kind not in ("leg", "rod"):
                 continue
             for mine, other in ((j.first, j.second), (j.second, j.first)):
@@ -378,6 +383,109 @@ class Lowering:
                              for ob, o in zip(other_box, offset_box))
                 best = held if best is None else tuple(a.meet(b) for a, b in zip(best, held))
         return best
+
+    # -------------------------------------------------------------- patches
+    def patch_corners(self, j: Joint) -> list:
+        """The patch's corners c0 (the second end), c1, c2, c3, in the second body's frame."""
+        return [tuple(j.second.coords)] + [tuple(c) for c in j.corners]
+
+    def patch_held_box(self, j: Joint, root: str):
+        """A box of a floating root held by a patch joint: the patch is inside the convex
+        hull of its corners (S(u, v) is their combination with weights (1-u)(1-v), (1-u)v,
+        u(1-v), uv), and the first end lies on it."""
+        zero = tuple(ZERO for _ in self.axes)
+        a_root, b_root = self.m.root_of(j.first.body), self.m.root_of(j.second.body)
+        if a_root == b_root:
+            return None
+        b = j.second.body
+        corners = [self.origin_of[b].plus(self.rotating(b), c) for c in self.patch_corners(j)]
+        if a_root == root:
+            boxes = [self.box(c) for c in corners]
+            offset = self.world(j.first)
+            offsets = [self.box(Position(zero, None, offset.terms))]
+            reach = boxes
+        elif b_root == root:
+            reach = [self.box(self.world(j.first))]
+            offsets = [self.box(Position(zero, None, c.terms)) for c in corners]
+        else:
+            return None
+        if any(x is None for x in reach) or any(x is None for x in offsets):
+            return None
+        hull = [Interval(min(x[k].lo for x in reach), max(x[k].hi for x in reach))
+                for k in range(self.dim)]
+        off = [Interval(min(x[k].lo for x in offsets), max(x[k].hi for x in offsets))
+               for k in range(self.dim)]
+        return tuple(Interval(h.lo - o.hi, h.hi - o.lo) for h, o in zip(hull, off))
+
+    def patch_vectors(self, j: Joint):
+        """a = c2 - c0 (along u), b = c1 - c0 (along v), d = c0 - c1 - c2 + c3, and the
+        normal's terms N(u, v) = n0 + u·n1 + v·n2 (n0 = a × b, n1 = a × d, n2 = d × b):
+        CuikSuite's (joint.c, NewInPatchJoint), in the second body's frame."""
+        c0, c1, c2, c3 = self.patch_corners(j)
+        a = [y - x for x, y in zip(c0, c2)]
+        b = [y - x for x, y in zip(c0, c1)]
+        d = [w - x - y + z for w, x, y, z in zip(c0, c1, c2, c3)]
+        return a, b, d, (_cross(a, b), _cross(a, d), _cross(d, b))
+
+    def patch_needs_w(self, j: Joint) -> bool:
+        """w = u·v as a variable of its own: where the second body turns and the patch is
+        not a parallelogram, R·d·u·v would be of degree 3."""
+        _, _, d, _ = self.patch_vectors(j)
+        return self.rotating(j.second.body) is not None and \
+            any(abs(self.num(x)) > 1e-15 for x in d)
+
+    def patch_norm_range(self, j: Joint) -> Interval:
+        """The range of l = |N(u, v)| as CuikSuite bounds it: the interval of the square,
+        n0·n0 + (n1·n1)u² + (n2·n2)v² + 2(n0·n1)u + 2(n0·n2)v + 2(n1·n2)uv with u, v, u², v²,
+        uv in [0, 1], then its square root (never below 0)."""
+        _, _, _, (n0, n1, n2) = self.patch_vectors(j)
+        f = [[self.num(x) for x in n] for n in (n0, n1, n2)]
+
+        def dot(p, q):
+            return sum(x * y for x, y in zip(p, q))
+        lo = hi = dot(f[0], f[0])
+        for c in (dot(f[1], f[1]), dot(f[2], f[2]), 2 * dot(f[0], f[1]), 2 * dot(f[0], f[2]),
+                  2 * dot(f[1], f[2])):
+            lo, hi = lo + min(0.0, c), hi + max(0.0, c)
+        return Interval(math.sqrt(max(lo, 0.0)), math.sqrt(max(hi, 0.0)))
+
+    def patch_variables(self, j: Joint) -> None:
+        unit = Interval(0.0, 1.0)
+        for k in PATCH_PARAMETERS:
+            self.add_var(f"{j.name}_{k}", unit, "var",
+                         self.joint_origin(j, f"patch coordinate {k} of"))
+        if self.patch_needs_w(j):
+            self.add_var(f"{j.name}_w", unit, "var", self.joint_origin(j, "u·v of"))
+        self.add_var(f"{j.name}_l", self.patch_norm_range(j), "var",
+                     self.joint_origin(j, "the norm of the normal of"))
+
+    def patch_equations(self, j: Joint) -> None:
+        """The first end on the patch, S(u, v) = c0 + u·a + v·b + uv·d in the second body's
+        frame; the first body's unit normal n, scaled by l >= 0, is the patch's normal there,
+        l·R1·n = R2·N(u, v) (so n points to the side a × b points to); with w, w = u·v."""
+        u, v = (sympy.Symbol(f"{j.name}_{k}") for k in PATCH_PARAMETERS)
+        w = sympy.Symbol(f"{j.name}_w") if self.patch_needs_w(j) else u * v
+        l = sympy.Symbol(f"{j.name}_l")
+        a, b, d, (n0, n1, n2) = self.patch_vectors(j)
+        second = self.rotating(j.second.body)
+        first = self.rotating(j.first.body)
+
+        def turn(cls, vec):
+            return list(vec) if cls is None else self.rotate(cls, vec)
+        p = self.coords(self.world(j.first))
+        c0 = self.coords(self.world(j.second))
+        ta, tb, td = turn(second, a), turn(second, b), turn(second, d)
+        origin = self.joint_origin(j, "on the patch of")
+        for axis, pk, ck, ak, bk, dk in zip(self.axes, p, c0, ta, tb, td):
+            self.eq(pk - (ck + u * ak + v * bk + w * dk), origin, axis)
+        t0, t1, t2 = turn(second, n0), turn(second, n1), turn(second, n2)
+        n = turn(first, j.normal)
+        origin = self.joint_origin(j, "normal of")
+        for axis, nk, a0, a1, a2 in zip(self.axes, n, t0, t1, t2):
+            self.eq(l * nk - (a0 + u * a1 + v * a2), origin, f"l·n{axis} = N{axis}")
+        if self.patch_needs_w(j):
+            self.eq(sympy.Symbol(f"{j.name}_w") - u * v, self.joint_origin(j, "u·v of"),
+                    f"{j.name}_w = {u}·{v}")
 
     def leg_range(self, j: Joint) -> Interval:
         r = self.given_range(j.name)
@@ -454,6 +562,8 @@ class Lowering:
                 kind = "stroke" if j.kind == "prismatic" else "length"
                 self.add_var(j.name, self.ranges[j.name], "var",
                              self.joint_origin(j, f"{kind} of"))
+            if j.kind == "patch":
+                self.patch_variables(j)
             self.emit_joint_variables(j)
 
     def emit_rotation_variables(self, body):
@@ -546,6 +656,8 @@ class Lowering:
                 length = sympy.Symbol(j.name) if j.kind == "leg" else j.length
                 self.eq(sum((a - b) ** 2 for a, b in zip(p, q)) - length ** 2,
                         self.distance_origin(j), "distance", j)
+            elif j.kind == "patch":
+                self.patch_equations(j)
             self.joint_equations(j)
 
     def emit_rotation_equations(self):
@@ -571,6 +683,10 @@ class Lowering:
         for j in m.joints:
             if j.kind in ("prismatic", "leg"):
                 self.quantities[j.name] = Quantity("distance", sympy.Symbol(j.name), (j.name,))
+            if j.kind == "patch":
+                for k in PATCH_PARAMETERS:
+                    name = f"{j.name}_{k}"
+                    self.quantities[name] = Quantity("distance", sympy.Symbol(name), (name,))
         self.orientation_quantities()
 
     def orientation_quantities(self):
@@ -666,6 +782,10 @@ class Lowering:
                         zero, None, {(self.rotating(j.first.body), None): axis}))
         return {"bodies": bodies, "joints": joints, "points": points, "directions": directions,
                 "dim": self.dim}
+
+
+def _cross(p, q) -> list:
+    return [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]]
 
 
 def _end_text(a) -> str:

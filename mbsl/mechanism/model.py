@@ -33,18 +33,21 @@ GROUND = "ground"
 #: Joint kinds and whether they carry a variable: an angle, a distance, or none.
 JOINT_VARIABLE = {
     "revolute": "angle", "prismatic": "distance", "leg": "distance",
-    "spherical": None, "rod": None, "universal": "angles",
+    "spherical": None, "rod": None, "universal": "angles", "patch": "patch",
 }
 #: The joints that fix the relative pose of their bodies up to their own
 #: variables, so they can be edges of the spanning tree.
 TREE_KINDS = ("prismatic", "revolute", "universal", "spherical")
-SPATIAL_ONLY = ("spherical", "universal")
+SPATIAL_ONLY = ("spherical", "universal", "patch")
 #: The options each joint kind takes.
 JOINT_OPTIONS = {
     "revolute": ("axis", "as"), "prismatic": ("along",), "spherical": (),
-    "universal": ("axes",), "leg": (), "rod": ("length",),
+    "universal": ("axes",), "leg": (), "rod": ("length",), "patch": ("normal", "corners"),
 }
-REQUIRED_OPTIONS = {"prismatic": "along", "rod": "length", "universal": "axes"}
+REQUIRED_OPTIONS = {"prismatic": "along", "rod": "length", "universal": "axes",
+                    "patch": ("normal", "corners")}
+#: The names of a patch joint J's own variables: where on the patch its point is.
+PATCH_PARAMETERS = ("u", "v")
 
 
 @dataclass(frozen=True)
@@ -84,6 +87,9 @@ class Joint:
     axis: tuple[sympy.Expr, ...] = ()  # spatial revolute
     axes: tuple[tuple[sympy.Expr, ...], ...] = ()  # universal
     length: Optional[sympy.Expr] = None  # rod
+    normal: tuple[sympy.Expr, ...] = ()  # patch: the unit normal, in the first body's frame
+    corners: tuple[tuple[sympy.Expr, ...], ...] = ()  # patch: c1, c2, c3 in the second
+    #   body's frame (c0 is the second end)
     names: Optional[tuple[str, str]] = None  # revolute: 'as (C, S)'
     names_span: Optional[Span] = None
 
@@ -174,7 +180,7 @@ class Model:
             per_body, removed = 3, {"revolute": 2, "prismatic": 2, "rod": 1, "leg": 0}
         else:
             per_body, removed = 6, {"revolute": 5, "prismatic": 5, "spherical": 3,
-                                    "universal": 4, "rod": 1, "leg": 0}
+                                    "universal": 4, "rod": 1, "leg": 0, "patch": 3}
         turning = sum(1 for b in self.bodies[1:] if not b.translating)
         translating = len(self.bodies) - 1 - turning
         free = per_body * turning + self.dim * translating
@@ -287,6 +293,14 @@ class ModelBuilder:
         coords = tuple(self.evaluate(c, f"a coordinate of a point on '{name}'") for c in comps)
         return Anchor(name, coords, end.span)
 
+    def coordinates(self, v: S.Vector, what: str) -> tuple[sympy.Expr, ...]:
+        """A point's coordinates written as a vector (a patch's corners)."""
+        comps = v.components
+        if len(comps) != self.dim:
+            raise MbslError(f"{what} has {len(comps)} coordinate{'s' if len(comps) != 1 else ''}"
+                            f"; in a {self.kind} mechanism it has {self.dim}", v.span)
+        return tuple(self.evaluate(c, f"a coordinate of {what}") for c in comps)
+
     def vector(self, v: S.Vector, what: str, unit: bool) -> tuple[sympy.Expr, ...]:
         comps = v.components
         if len(comps) != self.dim:
@@ -370,9 +384,13 @@ class ModelBuilder:
                                 + (f" (it takes {', '.join(repr(t) for t in takes)})"
                                    if takes else ""), opt.span)
         needed = REQUIRED_OPTIONS.get(kind)
-        if needed and needed not in seen:
+        for needed in (needed,) if isinstance(needed, str) else needed or ():
+            if needed in seen:
+                continue
             example = {"along": "along (1, 0)" if self.dim == 2 else "along (0, 0, 1)",
-                       "length": "length 2", "axes": "axes (1, 0, 0), (0, 1, 0)"}[needed]
+                       "length": "length 2", "axes": "axes (1, 0, 0), (0, 1, 0)",
+                       "normal": "normal (0, 0, 1)",
+                       "corners": "corners (1, 0, 0), (0, 1, 0), (1, 1, 0)"}[needed]
             raise MbslError(f"a {kind} joint needs '{needed}': write it after the ends, as "
                             f"'{example}'", st.span)
         first = self.anchor(st.first, bodies, points, "a joint")
@@ -407,11 +425,42 @@ class ModelBuilder:
                 raise MbslError(f"the length of rod '{name}' must be positive, not "
                                 f"{sympy.sstr(self.value(length))}", expr.span)
             extra["length"] = length
+        if "normal" in seen:
+            extra["normal"] = self.vector(seen["normal"].values[0], "a patch joint's normal",
+                                          unit=True)
+        if "corners" in seen:
+            extra["corners"] = tuple(self.coordinates(v, "a corner of a patch")
+                                     for v in seen["corners"].values)
+            self.check_patch(second, extra["corners"], seen["corners"].span)
         if "as" in seen:
             c, s = seen["as"].values
             extra["names"] = (c.name, s.name)
             extra["names_span"] = seen["as"].span
         return Joint(name, kind, first, second, st.span, self.text_of(st.span), **extra)
+
+    def check_patch(self, c0: Anchor, corners, span: Span) -> None:
+        """CuikSuite's checks of a patch (joint.c, NewInPatchJoint): sides c0->c1 and c0->c2
+        of nonzero length, and c0->c3 between them (the corners in the order c0, c1 along
+        one side, c2, c3 along the opposite one, not crossed)."""
+        p = [[float(self.value(x)) for x in c] for c in (c0.coords, *corners)]
+        a = [x - y for x, y in zip(p[2], p[0])]  # c0 -> c2 (u)
+        b = [x - y for x, y in zip(p[1], p[0])]  # c0 -> c1 (v)
+        e = [x - y for x, y in zip(p[3], p[0])]  # c0 -> c3
+
+        def dot(x, y):
+            return sum(i * k for i, k in zip(x, y))
+
+        def cross(x, y):
+            return [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2],
+                    x[0] * y[1] - x[1] * y[0]]
+        tiny = 1e-11 * max(1.0, max(abs(x) for c in p for x in c)) ** 2  # CuikSuite's ZERO
+        if dot(a, a) < tiny or dot(b, b) < tiny:
+            raise MbslError("a patch needs sides of nonzero length: its corners c0, c1 and "
+                            "c0, c2 coincide", span)
+        if dot(e, a) < tiny or dot(e, b) < tiny or dot(cross(a, e), cross(e, b)) < tiny ** 2:
+            raise MbslError("the patch's corners are out of order: give c1 next to c0 on one "
+                            "side, c2 next to c0 on the other and c3 opposite c0 (c0, c1 along "
+                            "one side, c2, c3 along the opposite one)", span)
 
     def spanning_tree(self, bodies, joints):
         """Breadth-first from the ground over the tree-capable joints, in source order.

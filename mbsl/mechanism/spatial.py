@@ -262,6 +262,10 @@ class SpatialLowering(Lowering):
                 bodies = (j.first.body,)
             for b in bodies:
                 self.need_low(self.class_of[b])
+            if j.kind == "patch":  # R·a·u, R·n·l
+                for b in (j.first.body, j.second.body):
+                    if self.rotating(b) is not None:
+                        self.need_low(self.class_of[b])
             if j.kind in ("leg", "rod"):
                 for end in (j.first, j.second):
                     for cls, _ in self.world(end).terms:
