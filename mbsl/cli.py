@@ -1057,6 +1057,7 @@ class _Reporter:
     def imported(self, imported, name: str) -> None:
         from .frontend.urdf import relocate  # the .world front end relocates the same way
         self.sources[name] = imported.text
+        self.sources.update(getattr(imported, "sources", None) or {})  # [INCLUDE]d files
         self.relocate = lambda d: relocate(d, imported, name)
 
 

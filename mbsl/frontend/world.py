@@ -113,9 +113,20 @@ class Token:
     column: int
     length: int
     value: float = 0.0
+    # a token of an [INCLUDE]d file: that file, and the files whose includes led to it (the
+    # top file first, this one last); None and () for the top file's own tokens
+    file: Optional[str] = None
+    chain: tuple = ()
+    prefix: str = ""  # the prefix its identifiers took ('' in the top file)
 
     def span(self, file: str) -> Span:
-        return Span(file, self.line, self.column, self.line, self.column + max(self.length, 1))
+        return Span(self.file or file, self.line, self.column, self.line,
+                    self.column + max(self.length, 1))
+
+    def where(self) -> str:
+        """'line N', or 'FILE line N' for a token of an included file (provenance comments)."""
+        return (f"{os.path.basename(self.file)} line {self.line}" if self.file
+                else f"line {self.line}")
 
 
 _TOKEN = re.compile(r"""
@@ -175,7 +186,9 @@ def lex(text: str, file: str) -> list:
             if s.upper() in KEYWORDS:
                 tokens.append(Token("kw", s.upper(), line, col, len(s)))
             else:
-                tokens.append(Token("id", s, line, col, len(s)))
+                # readworld.l, EXT_IDENTIFIER: 'robot::base' is 'robot__base' (each ':' a
+                # '_'), the name an [INCLUDE] of prefix 'robot' gives its link 'base'
+                tokens.append(Token("id", s.replace(":", "_"), line, col, len(s)))
         else:
             tokens.append(Token("op", s, line, col, len(s)))
         i = m.end()
@@ -217,6 +230,7 @@ class World:
     joints: list
     ignored: list  # (what, token)
     notes: list    # (message, token)
+    sources: dict = field(default_factory=dict)  # included file -> its text
 
 
 class _Parser:
@@ -230,6 +244,8 @@ class _Parser:
         self.ignored: list = []
         self.notes: list = []
         self.last: Optional[Token] = None
+        self.included: list = []  # the [INCLUDE] items read: (prefix token, file token)
+        self.sources: dict = {}  # included file -> its text
 
     # tokens
     @property
@@ -380,14 +396,35 @@ class _Parser:
                 while self.tok.kind not in ("sec", "eof"):
                     self.next()
             elif t.text == "INCLUDE":
-                raise self.error("[INCLUDE] (links and joints read from other .world files, "
-                                 "their names prefixed) is not supported yet: write the "
-                                 "included mechanism into this file", t)
+                self.include_list(t)
             else:
                 raise self.error("[EQUATIONS] (extra equations from a .cuik file) has no MBSL "
                                  "counterpart in a mechanism: write them as 'eq' statements "
                                  "in an imported .mbs", t)
-        return World(self.constants, self.links, self.joints, self.ignored, self.notes)
+        return World(self.constants, self.links, self.joints, self.ignored, self.notes,
+                     self.sources)
+
+    def include_list(self, section: Token):
+        """[INCLUDE] items, 'PREFIX: "file.world"': each file's tokens take the place of its
+        item, followed by an [INCLUDE] of their own that continues this list (CuikSuite's
+        lexer switches to the file and back, inside its include_list)."""
+        while self.tok.kind == "id":
+            item = self.next()
+            self.expect_op(":", f"after '{item.text}' in [INCLUDE] (PREFIX: \"file.world\")")
+            if self.tok.kind != "str":
+                raise self.error("expected a file name in quotes in [INCLUDE] (PREFIX: "
+                                 f"\"file.world\"), found {self.describe(self.tok)}")
+            string = self.next()
+            tokens, path, text = included_tokens(item, string, self.file)
+            self.sources[path] = text
+            again = Token("sec", "INCLUDE", string.line, string.column, string.length,
+                          file=string.file, chain=string.chain)
+            self.toks[self.i:self.i] = tokens + [again]
+            self.included.append((item, string))
+            return
+        if self.tok.kind not in ("sec", "eof"):
+            raise self.error("expected an [INCLUDE] item, PREFIX: \"file.world\", found "
+                             + self.describe(self.tok))
 
     def constant_list(self):
         while self.tok.kind != "sec" and self.tok.kind != "eof":
@@ -782,6 +819,48 @@ def parse_world(text: str, file: str) -> World:
     return _Parser(text, file).parse()
 
 
+#: How deep includes may nest (CuikSuite's lexer has a fixed MAX_INCLUDES and stops with
+#: "Includes nested too deeply. A loop of includes?"); a cycle is found before, by name.
+#: CuikSuite's prefixes double in length at each level (see included_tokens): 10 levels
+#: make names of a few thousand characters at most.
+MAX_INCLUDE_DEPTH = 10
+
+
+def included_tokens(item: Token, string: Token, top: str) -> list:
+    """The tokens of the file an [INCLUDE] item names, as CuikSuite reads it (readworld.l,
+    Switch2File): the file's path relative to the directory of the top .world file (as
+    CuikSuite's GetFilePath(rw_filename), for nested includes too), every identifier of it
+    prefixed with 'PREFIX__' (an include inside an include: 'OUTER_PREFIX__'), its tokens
+    located in their own file. A file that includes itself, directly or not, is a located
+    error (CuikSuite would loop until its include stack overflows)."""
+    path = os.path.join(os.path.dirname(top), string.text)
+    chain = item.chain or (os.path.realpath(top),)
+    real = os.path.realpath(path)
+    where = string.span(top)
+    if real in chain:
+        names = [os.path.basename(f) for f in chain] + [os.path.basename(real)]
+        raise MbslError("[INCLUDE] cycle: " + " includes ".join(names), where)
+    if len(chain) > MAX_INCLUDE_DEPTH:
+        raise MbslError(f"[INCLUDE]s nested more than {MAX_INCLUDE_DEPTH} deep", where)
+    if not os.path.isfile(path):
+        raise MbslError(f"cannot open the included file '{string.text}' (looked for {path}, "
+                        "relative to the top .world file's folder, as CuikSuite does)", where)
+    check_size(path)
+    with open(path, "rb") as f:
+        text = decode(f.read())
+    # the prefix: the item's name in the top file; inside an include, CuikSuite's lexer
+    # has already prefixed the item's name ('OUTER__NAME') and Switch2File puts the outer
+    # prefix and '_' before it: 'OUTER_OUTER__NAME'
+    prefix = f"{item.prefix}_{item.text}" if item.prefix else item.text
+    out = []
+    for t in lex(text, path)[:-1]:
+        t.file, t.chain, t.prefix = path, chain + (real,), prefix
+        if t.kind == "id":
+            t.text = f"{prefix}__{t.text}"
+        out.append(t)
+    return out, path, text
+
+
 # ------------------------------------------------------------------ geometry
 
 def _norm(v) -> float:
@@ -849,6 +928,8 @@ class Imported:
     # the links' drawn geometry, for Mechanism.shapes: (kind, body, radius, points in the
     # body's frame, label); see _Writer.write_shapes
     shapes: tuple = ()
+    # the texts of the [INCLUDE]d files, by path (their diagnostics' excerpts)
+    sources: dict = field(default_factory=dict)
 
 
 _AXES = {(0, 0, 1): "z", (0, 0, -1): "-z", (0, 1, 0): "y", (0, -1, 0): "-y", (1, 0, 0): "x",
@@ -938,7 +1019,7 @@ class _Writer:
 
     def span(self, t: Token, end: Optional[Token] = None) -> Span:
         s = t.span(self.file)
-        if end is not None and end.line == t.line:
+        if end is not None and end.line == t.line and end.file == t.file:
             s = s.to(end.span(self.file))
         return s
 
@@ -948,7 +1029,7 @@ class _Writer:
     def emit(self, text: str, t: Optional[Token] = None, comment: str = "",
              end: Optional[Token] = None) -> None:
         if t is not None:
-            comment = f"line {t.line}" + (f": {comment}" if comment else "")
+            comment = t.where() + (f": {comment}" if comment else "")
             self.spans[len(self.lines) + 1] = self.span(t, end)
         self.lines.append(text + (f"  # {comment}" if comment and text else
                                   f"# {comment}" if comment else ""))
@@ -1128,7 +1209,7 @@ class _Writer:
         if self.assembled:
             self.emit("# The file's links are drawn in a pose that does not close the loops of "
                       "its joints")
-            lines = [str(j.token.line) for j in self.assembled]
+            lines = [j.token.where().replace("line ", "") for j in self.assembled]
             self.emit(f"# at line{'s' if len(lines) > 1 else ''} " + ", ".join(lines)
                       + ": the frames here are those of an assembled configuration (found")
             self.emit("# numerically), where every joint's axes agree.")
@@ -1161,7 +1242,7 @@ class _Writer:
                 fix = next(j for j in w.joints if j.kind == "fix" and l.name in
                            (j.links[0][0], j.links[1][0]))
                 self.emit(f"point {link_names[l.name]} = {body_of[l.name]}{self.vec(p)}", l.token,
-                          f"link '{l.name}' fixed to {body_of[l.name]} (line {fix.token.line}):"
+                          f"link '{l.name}' fixed to {body_of[l.name]} ({fix.token.where()}):"
                           " its origin")
         shapes = self.write_shapes(body_of)
 
@@ -1317,7 +1398,7 @@ class _Writer:
                         robot_span, {l.name: (body_of[l.name], m_of(l.name),
                                               self.local(l.name, [0.0, 0.0, 0.0]))
                                      for l in w.links},
-                        ground, link_names, plane, shapes)
+                        ground, link_names, plane, shapes, dict(w.sources))
 
     def write_shapes(self, body_of: dict) -> tuple:
         """The links' cylinders, spheres, boxes and lines, as comments of the text (MBSL has
@@ -1349,7 +1430,7 @@ class _Writer:
                     self.emit(f"# 'mbslc draw {os.path.basename(self.file)}' draws them.")
                 self.emit("", t, f"link '{l.name}': {kind}{size} {where}")
                 out.append((kind, body, radius, tuple(local),
-                            f"{kind} of {l.name} (line {t.line})"))
+                            f"{kind} of {l.name} ({t.where()})"))
         return tuple(out)
 
     def hold_still(self, j: Joint) -> None:
