@@ -42,7 +42,6 @@ WSSingularities__PlanarParallel Welding__Welding0D Welding__Welding1D""".split()
 
 #: The files we refuse, with the construct the located error names and its line.
 REFUSED = {
-    "Trisector__Trisector": ("vertex number of the link's mesh", 76),
     "UPU3__UPU3_Tsai": ("[EQUATIONS]", 194),
 }
 

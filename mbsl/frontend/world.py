@@ -203,6 +203,10 @@ class Link:
     name: str
     token: Token
     shapes: list = field(default_factory=list)  # (kind, token, radius, p, q)
+    # CuikSuite's bodies of the link, in order (readworld.y, link_shapes: every shape but a
+    # decoration mesh, which its planners skip): (kind, token, defining points or None),
+    # for the points a joint gives as 'N' or 'B:N' (GetPolyhedronDefiningPoint)
+    bodies: list = field(default_factory=list)
 
 
 @dataclass
@@ -245,6 +249,7 @@ class _Parser:
         self.notes: list = []
         self.last: Optional[Token] = None
         self.included: list = []  # the [INCLUDE] items read: (prefix token, file token)
+        self.link_of_points: Optional[Link] = None  # the link a joint's points are on
         self.sources: dict = {}  # included file -> its text
 
     # tokens
@@ -503,7 +508,8 @@ class _Parser:
                 raise self.error("expected an integer after 'granularity'")
             self.next()
         if self.is_kw("HIDDEN", "DECORATION"):
-            self.next()
+            return self.next().text
+        return ""
 
     def shape(self, link: Link):
         t = self.next()
@@ -513,42 +519,54 @@ class _Parser:
                 raise self.error("expected a file name in quotes after 'body'")
             self.next()
             link.shapes.append(("mesh", t, None, None, None))
-            self.shape_tail()
+            if self.shape_tail() != "DECORATION":
+                link.bodies.append(("mesh", t, None))
         elif kind == "BOX":
             p = self.point3()
             q = self.pointp(p)
             link.shapes.append(("box", t, None, p, q))
+            link.bodies.append(("box", t, None))
             self.shape_tail(granularity=False)
         elif kind == "PRISM":
             self.point3(), self.point3(), self.point3()
             self.expr()
             link.shapes.append(("prism", t, None, None, None))
+            link.bodies.append(("prism", t, None))
             self.shape_tail(granularity=False)
         elif kind == "SPHERE":
             r = self.expr()
             p = self.point3()
             link.shapes.append(("sphere", t, r, p, None))
+            link.bodies.append(("sphere", t, [p]))
             self.shape_tail()
         elif kind == "CYLINDER":
             r = self.expr()
             p = self.point3()
             q = self.pointp(p)
             link.shapes.append(("cylinder", t, r, p, q))
+            link.bodies.append(("cylinder", t, [p, q]))
             self.shape_tail()
         elif kind == "LINE":
             p = self.point3()
             q = self.pointp(p)
             link.shapes.append(("line", t, None, p, q))
+            link.bodies.append(("line", t, [p, q]))
             self.shape_tail(granularity=False)
         else:  # SEGMENTS
             self.expect_op("(")
+            points = []
             while True:
-                self.expr(), self.expect_op(","), self.expr(), self.expect_op(","), self.expr()
+                x = self.expr()
+                self.expect_op(",")
+                y = self.expr()
+                self.expect_op(",")
+                points.append([x, y, self.expr()])
                 if not self.is_op(";"):
                     break
                 self.next()
             self.expect_op(")")
             link.shapes.append(("segments", t, None, None, None))
+            link.bodies.append(("segments", t, points))
             self.opt_color()
 
     def pointp(self, previous) -> list:
@@ -666,13 +684,45 @@ class _Parser:
             close = difflib.get_close_matches(t.text, [l.name for l in self.links], n=1)
             raise self.error(f"unknown link '{t.text}'" + (f"; did you mean '{close[0]}'?"
                                                             if close else ""), t)
+        self.link_of_points = next(l for l in self.links if l.name == t.text)
         return (t.text, t)
 
     def jpoint(self, joint_kw: Token) -> list:
-        if self.tok.kind == "num":
-            raise self.error("a point given as a vertex number of the link's mesh: the meshes "
-                             "are not read; write its coordinates (x, y, z)", self.tok)
-        return self.point3()
+        """A joint's point: (x, y, z), or a defining point of one of the link's bodies, 'N'
+        (of its first body) or 'B:N' (readworld.y, point; GetPolyhedronDefiningPoint): a
+        cylinder's or line's two points (0, 1), a sphere's centre (0), a segments' points.
+        A mesh's, box's or prism's vertex would need the mesh: a located error."""
+        if self.tok.kind != "num":
+            return self.point3()
+        first = self.next()
+        numbers = [first]
+        if self.is_op(":") and self.peek().kind == "num":
+            self.next()
+            numbers.append(self.next())
+        for t in numbers:
+            if not re.fullmatch(r"\d+", t.text):
+                raise self.error(f"expected a point (x, y, z) or a body's point number, found "
+                                 f"'{t.text}' (CuikSuite's point numbers are integers)", t)
+        body, vertex = (0, int(first.text)) if len(numbers) == 1 else \
+            (int(first.text), int(numbers[1].text))
+        link = self.link_of_points
+        where = first.span(self.file).to(numbers[-1].span(self.file))
+        if body >= len(link.bodies):
+            raise MbslError(f"link '{link.name}' has {len(link.bodies)} bod"
+                            f"{'y' if len(link.bodies) == 1 else 'ies'}, no body {body} (its "
+                            "shapes from 0, decoration meshes aside, as CuikSuite counts them)",
+                            where)
+        kind, t, points = link.bodies[body]
+        if points is None:
+            raise MbslError(f"a point given as a vertex number of the link's mesh: vertex "
+                            f"{vertex} of {'the mesh' if kind == 'mesh' else 'a ' + kind} "
+                            f"({t.where()}) needs its polyhedron, which is not read; write "
+                            "its coordinates (x, y, z)", where)
+        if vertex >= len(points):
+            raise MbslError(f"a {kind} has {len(points)} defining point"
+                            f"{'s' if len(points) != 1 else ''} (from 0), no point {vertex}",
+                            where)
+        return list(points[vertex])
 
     def rpointp(self, base) -> list:
         """A reference vector: '+(v)' or a point, relative to base."""
