@@ -31,7 +31,7 @@ def test_unknown_link_suggests(mbslc, tmp_path):
                    "      |           ^~~\n")
 
 
-def test_crevolute_is_named(mbslc, tmp_path):
+def test_a_crevolute_with_no_revolute_before_it(mbslc, tmp_path):
     code, _, err = _run(mbslc, tmp_path, """
         [LINKS]
         base
@@ -41,9 +41,8 @@ def test_crevolute_is_named(mbslc, tmp_path):
         """)
     assert code == 1
     assert err == (
-        "m.world:5:1: error: 'crevolute' (a revolute joint whose angle is coupled to the "
-        "previous revolute joint's) is not supported: the coupling of two angles needs both a "
-        "cos and a sin relation (dependent rows)\n"
+        "m.world:5:1: error: a crevolute joint needs a revolute joint right before it "
+        "(CuikSuite's reader refuses it too)\n"
         "    5 | crevolute: base (0,0,0) (0,0,1) arm (0,0,0) (0,0,1)\n"
         "      | ^~~~~~~~~\n")
 

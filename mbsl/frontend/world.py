@@ -224,6 +224,7 @@ class Joint:
     transform: Optional[tuple] = None    # fix: (R, t)
     length: Optional[float] = None
     cone: Optional[float] = None         # spherical: the range, the largest angle between refs
+    coupled: Optional["Joint"] = None    # a crevolute (kind 'revolute'): the joint it follows
     extra: list = field(default_factory=list)  # (construct, token) we cannot express
 
 
@@ -250,6 +251,7 @@ class _Parser:
         self.last: Optional[Token] = None
         self.included: list = []  # the [INCLUDE] items read: (prefix token, file token)
         self.link_of_points: Optional[Link] = None  # the link a joint's points are on
+        self.prev_revolute = False  # the last joint was a revolute or crevolute one
         self.sources: dict = {}  # included file -> its text
 
     # tokens
@@ -764,10 +766,19 @@ class _Parser:
         if kind in ("spring", "xyspring", "c_cable", "c_spring", "c_leg"):
             raise self.error(f"'{kind}' (a tensegrity element: a force, not a kinematic "
                              "constraint) has no MBSL counterpart", kw)
+        coupled = None
         if kind == "crevolute":
-            raise self.error("'crevolute' (a revolute joint whose angle is coupled to the "
-                             "previous revolute joint's) is not supported: the coupling of two "
-                             "angles needs both a cos and a sin relation (dependent rows)", kw)
+            # readworld.y, crevolute_joint: right after a revolute or crevolute joint; coupled
+            # with the last joint before it that is not a crevolute, a revolute
+            if not self.prev_revolute:
+                raise self.error("a crevolute joint needs a revolute joint right before it "
+                                 "(CuikSuite's reader refuses it too)", kw)
+            coupled = next(j for j in reversed(self.joints) if j.coupled is None)
+            if coupled.kind != "revolute":
+                raise self.error("a chain of crevolute joints must start at a revolute joint "
+                                 "(CuikSuite refuses it too)", kw)
+            kind = "revolute"
+        self.prev_revolute = kind == "revolute"
         name = None
         if kind in ("sph_sph", "sph_prs_sph"):
             if self.is_op(":"):
@@ -776,7 +787,7 @@ class _Parser:
                                  "reader refuses it unnamed too: its grammar wants the name)")
             name = self.ident(f"the name of the {kind} joint")
         self.expect_op(":", f"after '{kind}'")
-        j = Joint(kind, kw, kw, (), [], name=name.text if name else None)
+        j = Joint(kind, kw, kw, (), [], name=name.text if name else None, coupled=coupled)
         self.joints.append(j)
         if kind == "fix":
             a = self.link_ref("the first of a fix joint")
@@ -1066,6 +1077,7 @@ class _Writer:
         self.lines: list[str] = []
         self.spans: dict[int, Span] = {}
         self.notes: list[Diagnostic] = []
+        self.centres: dict[str, float] = {}  # joint -> the centre of its angle's limit
 
     def span(self, t: Token, end: Optional[Token] = None) -> Span:
         s = t.span(self.file)
@@ -1092,6 +1104,8 @@ class _Writer:
         for j in w.joints:
             for what, t in j.extra:
                 raise self.error(f"{what} cannot be expressed", t)
+            if j.coupled is not None:
+                self.check_coupling(j)
             if j.kind in ("revolute", "prismatic", "sph_prs_sph") and j.range is not None \
                     and j.range[1] - j.range[0] <= 1e-12 * max(1.0, abs(j.range[0])):
                 self.hold_still(j)
@@ -1322,7 +1336,7 @@ class _Writer:
                                  "already hold together", j.token)
             ea = f"{ba}{self.vec(self.local(a, j.points[0]))}"
             eb = f"{bb}{self.vec(self.local(b, j.points[2]))}"
-            desc = f"{j.kind} {a} -- {b}"
+            desc = f"{j.token.text.lower() if j.coupled else j.kind} {a} -- {b}"
             if j.kind in ("revolute", "universal"):
                 n0 = _unit(_vsub(j.points[1], j.points[0]))
                 n1 = _unit(_vsub(j.points[3], j.points[2]))
@@ -1407,6 +1421,13 @@ class _Writer:
         for j, name, text in limits:
             if text:
                 self.emit(text, j.range_token, f"the range of {name}")
+        for j in kin:
+            if j.coupled is not None:
+                name, other = joint_names[id(j)], joint_names[id(j.coupled)]
+                self.emit(f"eq {_cos_off(name, self.centres[name])} = "
+                          f"{_cos_off(other, self.centres[other])}", j.token,
+                          f"crevolute {name} coupled with {other} (line {j.coupled.token.line}): "
+                          "the cosines of their angles off their ranges' centres agree", j.end)
         for role in ("input", "output"):
             if self.roles.get(role):
                 self.emit(f"{role} " + ", ".join(self.roles[role]), None,
@@ -1812,7 +1833,9 @@ class _Writer:
         return out
 
     def angle_limit(self, name: str, rng, phi: float, sign: int, token: Token) -> str:
-        """limit NAME for CuikSuite's angle θ = sign·J + φ in rng (empty: a full turn)."""
+        """limit NAME for CuikSuite's angle θ = sign·J + φ in rng (empty: a full turn). The
+        limit's centre, where cos(J - centre) = cos(θ - CuikSuite's centre), in
+        self.centres[name] (a crevolute's coupling)."""
         lo, hi = rng
         if hi - lo >= 2 * math.pi - 1e-12:
             self.notes.append(_note(f"no limit for '{name}': its range [{num(lo)}, {num(hi)}] "
@@ -1824,7 +1847,27 @@ class _Writer:
         centre = (lo2 + hi2) / 2
         shift = 2 * math.pi * round(centre / (2 * math.pi))
         lo2, hi2 = lo2 - shift, hi2 - shift
+        self.centres[name] = (lo2 + hi2) / 2
         return f"limit {name} in [{num(lo2)}, {num(hi2)}]"
+
+    def check_coupling(self, j: Joint) -> None:
+        """A crevolute joint (joint.c, GenerateJointRangeEquations: the equation cos1 =
+        cos2 of the two joints' range variables, the cosines of their angles off their
+        ranges' centres): both joints limited (as CuikSuite requires), by a range neither
+        of a full turn (no centre: MBSL writes no limit for it) nor of one value (the joint
+        held still: the coupling would hold the other at its centre, with a degenerate
+        equation)."""
+        for k, who in ((j, "the crevolute joint"), (j.coupled, "the joint it is coupled with")):
+            if k.range is None:
+                raise self.error(f"a crevolute coupling needs both joints limited: {who} "
+                                 f"(line {k.token.line}) has no range (CuikSuite refuses it "
+                                 "too)", j.token)
+            lo, hi = k.range
+            if hi - lo >= 2 * math.pi - 1e-12 or hi - lo <= 1e-12 * max(1.0, abs(lo)):
+                raise self.error(f"a crevolute coupling with {who} (line {k.token.line}), "
+                                 f"whose range [{num(lo)}, {num(hi)}] is "
+                                 + ("a full turn" if hi - lo > 1 else "one value")
+                                 + ", is not expressed", k.range_token)
 
     def revolute_limit(self, j: Joint, name: str, axis, a: str, b: str, sign: int = 1) -> str:
         """The limit of CuikSuite's range on our joint angle; sign -1 where our angle turns
@@ -1840,6 +1883,13 @@ class _Writer:
                                  "joint's axis (CuikSuite refuses it too)", j.range_token)
         # θ (CuikSuite's) = J + φ, φ the angle from r0 to r1 about the axis at J = 0
         return self.angle_limit(name, j.range, _angle(axis, r0, r1), sign, j.range_token)
+
+
+def _cos_off(name: str, centre: float) -> str:
+    """cos(NAME - centre) as MBSL text."""
+    if abs(centre) < 1e-15:
+        return f"cos({name})"
+    return f"cos({name} {'-' if centre > 0 else '+'} {num(abs(centre))})"
 
 
 def _angle(axis, x, y) -> float:
