@@ -724,6 +724,44 @@ def test_universal_ranges_are_cuiksuites(tmp_path, r0, range2, r1):
     assert max(seen[0]) > 0.6 * h1 and max(seen[1]) > 0.6 * h2, seen
 
 
+@pytest.mark.parametrize("range1, range2", [((0.7, 0.7), (-1.0, 0.3)), ((-0.4, 0.9), (0.5, 0.5))])
+def test_a_universal_range_of_one_value_holds_that_angle_still(tmp_path, range1, range2, mbslc):
+    """A universal joint with a range of one value (the IJRR hands' palms): CuikSuite's
+    construction (joint.c, as in the test above) with a half-width 0 holds R_B·n1 on
+    R_A·Rot(n0, c1)·r0 (or R_A·n0 on R_B·Rot(n1, -c2)·r1): a revolute joint about the other
+    axis. At our configurations that cosine is 1, the other stays in its range and sweeps
+    it, and check finds 1 freedom."""
+    from mbsl.frontend.urdf import _axis_rotation
+    path = tmp_path / "u.world"
+    path.write_text("[LINKS]\nbase\narm\n[JOINTS]\n"
+                    "universal: base (0,0,0) (1,0,0) arm (0,0,0) (0,1,0)\n"
+                    f"  range [{range1[0]}, {range1[1]}] +(0,0,1) [{range2[0]}, {range2[1]}] "
+                    "+(1,0,0)\n")
+    imported, system = ours(f"universal held {range1} {range2}", path)
+    assert "universal " not in imported.text and "revolute j1:" in imported.text
+    num, configs = assembled_configurations(system, count=10)
+    assert len(configs) == 10
+    r0, r1 = np.array([0, 0, 1.0]), np.array([1.0, 0, 0])
+    n0, n1 = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+    (c1, h1), (c2, h2) = (((lo + hi) / 2, (hi - lo) / 2) for lo, hi in (range1, range2))
+    r0c = np.array(_axis_rotation(list(n0), c1)) @ r0
+    r1c = np.array(_axis_rotation(list(n1), -c2)) @ r1
+    seen = []
+    for q in configs:
+        f = _frames(num.names, imported, q, system)
+        (ra, _), (rb, _) = f["base"], f["arm"]
+        cos0 = (rb @ n1) @ (ra @ r0c)
+        cos1 = (ra @ n0) @ (rb @ r1c)
+        held, free, h = (cos0, cos1, h2) if h1 == 0 else (cos1, cos0, h1)
+        assert abs(held - 1) < 1e-9, (cos0, cos1)
+        assert free >= np.cos(h) - 1e-9, (cos0, cos1)
+        seen.append(np.arccos(min(1.0, free)))
+    assert max(seen) > 0.6 * h, seen
+    code, out, err = mbslc("check", str(path))
+    assert code == 0, err
+    assert "mobility (numerical): 1" in out, out
+
+
 def test_spherical_range_is_a_cone(tmp_path):
     """A spherical joint's range α (our own snippet): CuikSuite bounds the cosine of the
     angle between the two references by cos α (joint.c). At our configurations the angle

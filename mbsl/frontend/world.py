@@ -1106,6 +1106,9 @@ class _Writer:
                 raise self.error(f"{what} cannot be expressed", t)
             if j.coupled is not None:
                 self.check_coupling(j)
+            if j.kind == "universal" and j.range is not None and \
+                    (_one_value(j.range) or _one_value(j.ranges2)):
+                self.universal_held(j)
             if j.kind in ("revolute", "prismatic", "sph_prs_sph") and j.range is not None \
                     and j.range[1] - j.range[0] <= 1e-12 * max(1.0, abs(j.range[0])):
                 self.hold_still(j)
@@ -1539,6 +1542,40 @@ class _Writer:
         self.w.notes.append((f"a range of one value holds this joint still: imported as {what}",
                              j.range_token))
 
+    def universal_held(self, j: Joint) -> None:
+        """A universal joint with a range of one value holds one of its angles still: it is
+        a revolute joint about its other axis (joint.c: θ1, the angle from R_A·r0 to R_B·n1
+        about R_A·n0, in the first range; θ2, from R_A·n0 to R_B·r1 about R_B·n1, in the
+        second). θ1 = a: R_B·n1 = R_A·Rot(n0, a)·r0, a revolute joint whose axis is
+        Rot(n0, a)·r0 on A and n1 on B, its angle θ2 (from R_A·n0 to R_B·r1 about it) in the
+        second range. θ2 = b: R_A·n0 = R_B·Rot(n1, -b)·r1, a revolute joint about n0 on A
+        and Rot(n1, -b)·r1 on B, its angle θ1 (from R_A·r0 to R_B·n1 about it) in the first
+        range. A second range of one value then holds the revolute joint still (a fix)."""
+        p0, p1, p2, p3 = j.points
+        n0, n1 = _unit(_vsub(p1, p0)), _unit(_vsub(p3, p2))
+        r0, r1 = _unit(j.refs[0]), _unit(j.refs[1])
+        if abs(_dot(r0, n0)) > 1e-6 or abs(_dot(r1, n1)) > 1e-6:
+            raise self.error("a reference vector is not perpendicular to its axis of the "
+                             "universal joint (CuikSuite refuses it too)", j.range_token)
+        if _one_value(j.range):
+            value = j.range[0]
+            axis = _apply(_axis_rotation(n0, value), r0)
+            j.points = [p0, [a + b for a, b in zip(p0, axis)], p2, p3]
+            j.range, j.refs = j.ranges2, [n0, r1]
+            held = "first"
+        else:
+            value = j.ranges2[0]
+            axis = _apply(_axis_rotation(n1, -value), r1)
+            j.points = [p0, p1, p2, [a + b for a, b in zip(p2, axis)]]
+            j.refs = [r0, n1]
+            held = "second"
+        j.kind, j.ranges2 = "revolute", None
+        self.w.notes.append((f"a range of one value holds this universal joint's {held} angle "
+                             f"still at {num(value)}: imported as a revolute joint about its "
+                             "other axis", j.range_token))
+        if _one_value(j.range):
+            self.hold_still(j)
+
     def perpendicular_axes(self, j: Joint, a0, a1) -> tuple:
         """A universal joint's axes as the text writes them, exactly perpendicular (MBSL
         wants their dot product 0, exactly, of the numbers written), and the cosine
@@ -1883,6 +1920,11 @@ class _Writer:
                                  "joint's axis (CuikSuite refuses it too)", j.range_token)
         # θ (CuikSuite's) = J + φ, φ the angle from r0 to r1 about the axis at J = 0
         return self.angle_limit(name, j.range, _angle(axis, r0, r1), sign, j.range_token)
+
+
+def _one_value(rng) -> bool:
+    """A range [lo, hi] of one value (CuikSuite holds its joint still)."""
+    return rng is not None and rng[1] - rng[0] <= 1e-12 * max(1.0, abs(rng[0]))
 
 
 def _cos_off(name: str, centre: float) -> str:
