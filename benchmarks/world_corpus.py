@@ -24,8 +24,11 @@ from mbsl.errors import MbslError  # noqa: E402
 from mbsl.report import check_report, degeneracy_report  # noqa: E402
 
 CONSTRUCTS = [
-    ("[INCLUDE]", "[INCLUDE]"), ("[EQUATIONS]", "[EQUATIONS]"), ("crevolute", "'crevolute'"),
-    ("tensegrity (spring, cable)", "tensegrity"), ("in_patch", "'in_patch'"),
+    ("[INCLUDE] of a file missing from the checkout", "cannot open the included file"),
+    ("[INCLUDE] cycle", "[INCLUDE] cycle"),
+    ("[INCLUDE]", "[INCLUDE]"), ("[EQUATIONS]", "[EQUATIONS]"), ("crevolute", "crevolute"),
+    ("tensegrity (spring, cable)", "tensegrity"), ("in_patch", "in_patch"),
+    ("a patch's corners", "patch"),
     ("spherical range", "range of a spherical"), ("universal range", "range of a universal"),
     ("mesh vertex as a point", "vertex number"), ("a loop that cannot close", "closes a loop"),
     ("a range of one value", "is one value"), ("not connected", "connected to nothing"),
