@@ -455,7 +455,7 @@ class Lowering:
             self.add_var(f"{j.name}_{k}", unit, "var",
                          self.joint_origin(j, f"patch coordinate {k} of"))
         if self.patch_needs_w(j):
-            self.add_var(f"{j.name}_w", unit, "var", self.joint_origin(j, "u·v of"))
+            self.add_var(f"{j.name}_w", unit, "var", self.joint_origin(j, "the product w = u*v of"))
         self.add_var(f"{j.name}_l", self.patch_norm_range(j), "var",
                      self.joint_origin(j, "the norm of the normal of"))
 
@@ -482,10 +482,10 @@ class Lowering:
         n = turn(first, j.normal)
         origin = self.joint_origin(j, "normal of")
         for axis, nk, a0, a1, a2 in zip(self.axes, n, t0, t1, t2):
-            self.eq(l * nk - (a0 + u * a1 + v * a2), origin, f"l·n{axis} = N{axis}")
+            self.eq(l * nk - (a0 + u * a1 + v * a2), origin, f"l*n{axis} = N{axis}")
         if self.patch_needs_w(j):
-            self.eq(sympy.Symbol(f"{j.name}_w") - u * v, self.joint_origin(j, "u·v of"),
-                    f"{j.name}_w = {u}·{v}")
+            self.eq(sympy.Symbol(f"{j.name}_w") - u * v,
+                    self.joint_origin(j, "the product w = u*v of"), f"{j.name}_w = {u}*{v}")
 
     def leg_range(self, j: Joint) -> Interval:
         r = self.given_range(j.name)

@@ -736,8 +736,16 @@ class _Report:
                 options.append(f"length ${self.p.value(j.length)}$")
             if j.names is not None:
                 options.append("as (" + self.variable_list(j.names) + ")")
+            if j.normal:
+                options.append("normal " + self.coords(j.normal))
+            if j.corners:
+                options.append("corners " + ", ".join(self.coords(c) for c in j.corners))
             q = mech.quantities.get(j.name)
-            if q is None:
+            if j.kind == "patch":
+                variables = self.variable_list(
+                    [v.name for v in self.system.variables
+                     if v.name in {f"{j.name}_{k}" for k in "uvwl"}])
+            elif q is None:
                 variables = "--"
             elif q.variables:
                 variables = self.variable_list(q.variables)
