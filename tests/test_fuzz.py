@@ -47,7 +47,8 @@ TOKENS = [
     "#", "//", "\n", "@", "{", "\t", "é", "\"",
     # the mechanism statements
     "planar", "spatial", "body", "translating", "point", "revolute", "prismatic", "spherical",
-    "universal", "leg", "rod", "axis", "axes", "along", "length", "bound", "section",
+    "universal", "leg", "rod", "patch", "axis", "axes", "along", "length", "normal",
+    "corners", "bound", "section",
     "identity", "rot", "ground", "--", ".x", ".y", ".z", ".angle", ".orientation", "P", "j1",
     "link1", "platform", "ground(0, 0)", "ground(0, 0, 0)", "(1, 0)", "(0, 0, 1)",
 ]
@@ -148,7 +149,7 @@ def test_mutated_mechanism_examples(text):
     check(text)
 
 
-_KINDS = r"^(?:revolute|prismatic|leg|rod|spherical|universal)"
+_KINDS = r"^(?:revolute|prismatic|leg|rod|spherical|universal|patch)"
 _JOINT = _KINDS + r"\b"
 _EXTRA_LINES = [
     "limit {n} in [0, 1]", "bound {n} in [-1, 1]", "input {n}", "output {n}", "output {n}.x",
@@ -187,7 +188,8 @@ def edited_mechanism(draw):
                               lines[i], count=1)
         elif kind == "kind":
             lines[i] = re.sub(_JOINT, draw(st.sampled_from(
-                ["revolute", "prismatic", "leg", "rod", "spherical", "universal"])), lines[i])
+                ["revolute", "prismatic", "leg", "rod", "spherical", "universal", "patch"])),
+                lines[i])
         elif kind == "number":
             lines[i] = re.sub(r"\b\d+(\.\d+)?\b", draw(st.sampled_from(
                 ["0", "1e6", "-2", "1e-9", "3"])), lines[i], count=1)
@@ -340,7 +342,7 @@ def test_mutated_cuik_files(text, with_wrt):
 
 # ------------------------------------- the mechanism statements, through the CLI (issue 17)
 
-_CLI_KINDS = ("revolute", "prismatic", "spherical", "universal", "leg", "rod")
+_CLI_KINDS = ("revolute", "prismatic", "spherical", "universal", "leg", "rod", "patch")
 _NUMBERS = ("0", "1", "-1", "1e300", "1e-300", "0.5", "1e200", "3", "999999", "2*pi")
 _MECHANISMS = [p for p in sorted(EXAMPLES.glob("*.mbs"))
                if re.search(r"^(planar|spatial)\b", p.read_text(encoding="utf-8"), re.M)]

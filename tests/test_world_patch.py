@@ -196,3 +196,28 @@ def test_a_null_in_patch_normal_is_a_located_error(tmp_path):
         import_text(text, str(tmp_path / "w.world"))
     d = info.value.diagnostic
     assert "null normal" in d.message and d.span.line == 5, d.message
+
+
+def test_a_limit_on_a_patch_coordinate(tmp_path, mbslc):
+    """p_u is a distance-like variable: 'limit p_u in [0.2, 0.8]' narrows its range within
+    the patch's [0, 1] and is a limit like a leg's (no redundant equation)."""
+    f = tmp_path / "l.mbs"
+    f.write_text("spatial\nbody b\npatch p: b(0, 0, 0) -- ground(0, 0, 0) normal (0, 0, 1) "
+                 "corners (1, 0, 0), (0, 1, 0), (1, 1, 0)\nlimit p_u in [0.2, 0.8]\n"
+                 "output b.x\n")
+    system = compile_text(f.read_text(), str(f), Options())
+    (var,) = [v for v in system.variables if v.name == "p_u"]
+    assert abs(float(var.lo) - 0.2) < 1e-12 and abs(float(var.hi) - 0.8) < 1e-12
+    code, out, err = mbslc("check", str(f))
+    assert code == 0, err
+    assert "(no redundant equation)" in out and "mobility (numerical): 3" in out, out
+
+
+def test_a_patch_joint_itself_is_no_variable(tmp_path):
+    text = ("spatial\nbody b\npatch p: b(0, 0, 0) -- ground(0, 0, 0) normal (0, 0, 1) "
+            "corners (1, 0, 0), (0, 1, 0), (1, 1, 0)\noutput p\n")
+    with pytest.raises(MbslError) as info:
+        compile_text(text, str(tmp_path / "m.mbs"), Options())
+    d = info.value.diagnostic
+    assert "is a patch: it has no variable" in d.message and "J_u and J_v" in d.message
+    assert d.span.line == 4

@@ -452,7 +452,9 @@ class Lowering:
     def patch_variables(self, j: Joint) -> None:
         unit = Interval(0.0, 1.0)
         for k in PATCH_PARAMETERS:
-            self.add_var(f"{j.name}_{k}", unit, "var",
+            name = f"{j.name}_{k}"
+            given = self.given_range(name)  # a limit or bound on it: within the patch
+            self.add_var(name, unit if given is None else unit.meet(given), "var",
                          self.joint_origin(j, f"patch coordinate {k} of"))
         if self.patch_needs_w(j):
             self.add_var(f"{j.name}_w", unit, "var", self.joint_origin(j, "the product w = u*v of"))

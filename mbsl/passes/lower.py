@@ -197,6 +197,8 @@ class _Lowerer:
     def _is_distance_quantity(self, target: S.Name) -> bool:
         """A limit target that is a distance joint or a coordinate (P.x): a distance limit."""
         name = target.name
+        if self.mnames.patch_parameter(name):
+            return True
         if name in self.mnames.joints:
             kind = self.mnames.joints[name][0]
             if kind in ("rod", "spherical"):
@@ -324,7 +326,8 @@ class _Lowerer:
         out = {}
         for st in self.program.statements:
             if isinstance(st, S.LimitStmt) and isinstance(st.target, S.Name) \
-                    and self.mnames.is_distance_joint(st.target.name):
+                    and (self.mnames.is_distance_joint(st.target.name)
+                         or self.mnames.patch_parameter(st.target.name)):
                 out[st.target.name] = self.range(st.range, f"the limit on '{st.target.name}'",
                                                  allow_point=False)
         return out
@@ -1248,4 +1251,6 @@ def sections_of_system(system: System, items, sources=()) -> System:
 def _why_no_variable(kind: str) -> str:
     """Why a joint kind has no variable, for the errors that name one."""
     return {"rod": " (its length is a constant; a 'leg' is a distance that varies)",
-            "spherical": " (it holds its two ends together and turns freely)"}.get(kind, "")
+            "spherical": " (it holds its two ends together and turns freely)",
+            "patch": " (its coordinates on the patch are the variables J_u and J_v, "
+                     "J its name)"}.get(kind, "")
