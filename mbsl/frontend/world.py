@@ -113,9 +113,20 @@ class Token:
     column: int
     length: int
     value: float = 0.0
+    # a token of an [INCLUDE]d file: that file, and the files whose includes led to it (the
+    # top file first, this one last); None and () for the top file's own tokens
+    file: Optional[str] = None
+    chain: tuple = ()
+    prefix: str = ""  # the prefix its identifiers took ('' in the top file)
 
     def span(self, file: str) -> Span:
-        return Span(file, self.line, self.column, self.line, self.column + max(self.length, 1))
+        return Span(self.file or file, self.line, self.column, self.line,
+                    self.column + max(self.length, 1))
+
+    def where(self) -> str:
+        """'line N', or 'FILE line N' for a token of an included file (provenance comments)."""
+        return (f"{os.path.basename(self.file)} line {self.line}" if self.file
+                else f"line {self.line}")
 
 
 _TOKEN = re.compile(r"""
@@ -175,7 +186,9 @@ def lex(text: str, file: str) -> list:
             if s.upper() in KEYWORDS:
                 tokens.append(Token("kw", s.upper(), line, col, len(s)))
             else:
-                tokens.append(Token("id", s, line, col, len(s)))
+                # readworld.l, EXT_IDENTIFIER: 'robot::base' is 'robot__base' (each ':' a
+                # '_'), the name an [INCLUDE] of prefix 'robot' gives its link 'base'
+                tokens.append(Token("id", s.replace(":", "_"), line, col, len(s)))
         else:
             tokens.append(Token("op", s, line, col, len(s)))
         i = m.end()
@@ -190,6 +203,10 @@ class Link:
     name: str
     token: Token
     shapes: list = field(default_factory=list)  # (kind, token, radius, p, q)
+    # CuikSuite's bodies of the link, in order (readworld.y, link_shapes: every shape but a
+    # decoration mesh, which its planners skip): (kind, token, defining points or None),
+    # for the points a joint gives as 'N' or 'B:N' (GetPolyhedronDefiningPoint)
+    bodies: list = field(default_factory=list)
 
 
 @dataclass
@@ -207,6 +224,7 @@ class Joint:
     transform: Optional[tuple] = None    # fix: (R, t)
     length: Optional[float] = None
     cone: Optional[float] = None         # spherical: the range, the largest angle between refs
+    coupled: Optional["Joint"] = None    # a crevolute (kind 'revolute'): the joint it follows
     extra: list = field(default_factory=list)  # (construct, token) we cannot express
 
 
@@ -217,6 +235,7 @@ class World:
     joints: list
     ignored: list  # (what, token)
     notes: list    # (message, token)
+    sources: dict = field(default_factory=dict)  # included file -> its text
 
 
 class _Parser:
@@ -230,6 +249,10 @@ class _Parser:
         self.ignored: list = []
         self.notes: list = []
         self.last: Optional[Token] = None
+        self.included: list = []  # the [INCLUDE] items read: (prefix token, file token)
+        self.link_of_points: Optional[Link] = None  # the link a joint's points are on
+        self.prev_revolute = False  # the last joint was a revolute or crevolute one
+        self.sources: dict = {}  # included file -> its text
 
     # tokens
     @property
@@ -380,14 +403,35 @@ class _Parser:
                 while self.tok.kind not in ("sec", "eof"):
                     self.next()
             elif t.text == "INCLUDE":
-                raise self.error("[INCLUDE] (links and joints read from other .world files, "
-                                 "their names prefixed) is not supported yet: write the "
-                                 "included mechanism into this file", t)
+                self.include_list(t)
             else:
                 raise self.error("[EQUATIONS] (extra equations from a .cuik file) has no MBSL "
                                  "counterpart in a mechanism: write them as 'eq' statements "
                                  "in an imported .mbs", t)
-        return World(self.constants, self.links, self.joints, self.ignored, self.notes)
+        return World(self.constants, self.links, self.joints, self.ignored, self.notes,
+                     self.sources)
+
+    def include_list(self, section: Token):
+        """[INCLUDE] items, 'PREFIX: "file.world"': each file's tokens take the place of its
+        item, followed by an [INCLUDE] of their own that continues this list (CuikSuite's
+        lexer switches to the file and back, inside its include_list)."""
+        while self.tok.kind == "id":
+            item = self.next()
+            self.expect_op(":", f"after '{item.text}' in [INCLUDE] (PREFIX: \"file.world\")")
+            if self.tok.kind != "str":
+                raise self.error("expected a file name in quotes in [INCLUDE] (PREFIX: "
+                                 f"\"file.world\"), found {self.describe(self.tok)}")
+            string = self.next()
+            tokens, path, text = included_tokens(item, string, self.file)
+            self.sources[path] = text
+            again = Token("sec", "INCLUDE", string.line, string.column, string.length,
+                          file=string.file, chain=string.chain)
+            self.toks[self.i:self.i] = tokens + [again]
+            self.included.append((item, string))
+            return
+        if self.tok.kind not in ("sec", "eof"):
+            raise self.error("expected an [INCLUDE] item, PREFIX: \"file.world\", found "
+                             + self.describe(self.tok))
 
     def constant_list(self):
         while self.tok.kind != "sec" and self.tok.kind != "eof":
@@ -466,7 +510,8 @@ class _Parser:
                 raise self.error("expected an integer after 'granularity'")
             self.next()
         if self.is_kw("HIDDEN", "DECORATION"):
-            self.next()
+            return self.next().text
+        return ""
 
     def shape(self, link: Link):
         t = self.next()
@@ -476,42 +521,54 @@ class _Parser:
                 raise self.error("expected a file name in quotes after 'body'")
             self.next()
             link.shapes.append(("mesh", t, None, None, None))
-            self.shape_tail()
+            if self.shape_tail() != "DECORATION":
+                link.bodies.append(("mesh", t, None))
         elif kind == "BOX":
             p = self.point3()
             q = self.pointp(p)
             link.shapes.append(("box", t, None, p, q))
+            link.bodies.append(("box", t, None))
             self.shape_tail(granularity=False)
         elif kind == "PRISM":
             self.point3(), self.point3(), self.point3()
             self.expr()
             link.shapes.append(("prism", t, None, None, None))
+            link.bodies.append(("prism", t, None))
             self.shape_tail(granularity=False)
         elif kind == "SPHERE":
             r = self.expr()
             p = self.point3()
             link.shapes.append(("sphere", t, r, p, None))
+            link.bodies.append(("sphere", t, [p]))
             self.shape_tail()
         elif kind == "CYLINDER":
             r = self.expr()
             p = self.point3()
             q = self.pointp(p)
             link.shapes.append(("cylinder", t, r, p, q))
+            link.bodies.append(("cylinder", t, [p, q]))
             self.shape_tail()
         elif kind == "LINE":
             p = self.point3()
             q = self.pointp(p)
             link.shapes.append(("line", t, None, p, q))
+            link.bodies.append(("line", t, [p, q]))
             self.shape_tail(granularity=False)
         else:  # SEGMENTS
             self.expect_op("(")
+            points = []
             while True:
-                self.expr(), self.expect_op(","), self.expr(), self.expect_op(","), self.expr()
+                x = self.expr()
+                self.expect_op(",")
+                y = self.expr()
+                self.expect_op(",")
+                points.append([x, y, self.expr()])
                 if not self.is_op(";"):
                     break
                 self.next()
             self.expect_op(")")
             link.shapes.append(("segments", t, None, None, None))
+            link.bodies.append(("segments", t, points))
             self.opt_color()
 
     def pointp(self, previous) -> list:
@@ -629,13 +686,45 @@ class _Parser:
             close = difflib.get_close_matches(t.text, [l.name for l in self.links], n=1)
             raise self.error(f"unknown link '{t.text}'" + (f"; did you mean '{close[0]}'?"
                                                             if close else ""), t)
+        self.link_of_points = next(l for l in self.links if l.name == t.text)
         return (t.text, t)
 
     def jpoint(self, joint_kw: Token) -> list:
-        if self.tok.kind == "num":
-            raise self.error("a point given as a vertex number of the link's mesh: the meshes "
-                             "are not read; write its coordinates (x, y, z)", self.tok)
-        return self.point3()
+        """A joint's point: (x, y, z), or a defining point of one of the link's bodies, 'N'
+        (of its first body) or 'B:N' (readworld.y, point; GetPolyhedronDefiningPoint): a
+        cylinder's or line's two points (0, 1), a sphere's centre (0), a segments' points.
+        A mesh's, box's or prism's vertex would need the mesh: a located error."""
+        if self.tok.kind != "num":
+            return self.point3()
+        first = self.next()
+        numbers = [first]
+        if self.is_op(":") and self.peek().kind == "num":
+            self.next()
+            numbers.append(self.next())
+        for t in numbers:
+            if not re.fullmatch(r"\d+", t.text):
+                raise self.error(f"expected a point (x, y, z) or a body's point number, found "
+                                 f"'{t.text}' (CuikSuite's point numbers are integers)", t)
+        body, vertex = (0, int(first.text)) if len(numbers) == 1 else \
+            (int(first.text), int(numbers[1].text))
+        link = self.link_of_points
+        where = first.span(self.file).to(numbers[-1].span(self.file))
+        if body >= len(link.bodies):
+            raise MbslError(f"link '{link.name}' has {len(link.bodies)} bod"
+                            f"{'y' if len(link.bodies) == 1 else 'ies'}, no body {body} (its "
+                            "shapes from 0, decoration meshes aside, as CuikSuite counts them)",
+                            where)
+        kind, t, points = link.bodies[body]
+        if points is None:
+            raise MbslError(f"a point given as a vertex number of the link's mesh: vertex "
+                            f"{vertex} of {'the mesh' if kind == 'mesh' else 'a ' + kind} "
+                            f"({t.where()}) needs its polyhedron, which is not read; write "
+                            "its coordinates (x, y, z)", where)
+        if vertex >= len(points):
+            raise MbslError(f"a {kind} has {len(points)} defining point"
+                            f"{'s' if len(points) != 1 else ''} (from 0), no point {vertex}",
+                            where)
+        return list(points[vertex])
 
     def rpointp(self, base) -> list:
         """A reference vector: '+(v)' or a point, relative to base."""
@@ -677,10 +766,19 @@ class _Parser:
         if kind in ("spring", "xyspring", "c_cable", "c_spring", "c_leg"):
             raise self.error(f"'{kind}' (a tensegrity element: a force, not a kinematic "
                              "constraint) has no MBSL counterpart", kw)
+        coupled = None
         if kind == "crevolute":
-            raise self.error("'crevolute' (a revolute joint whose angle is coupled to the "
-                             "previous revolute joint's) is not supported: the coupling of two "
-                             "angles needs both a cos and a sin relation (dependent rows)", kw)
+            # readworld.y, crevolute_joint: right after a revolute or crevolute joint; coupled
+            # with the last joint before it that is not a crevolute, a revolute
+            if not self.prev_revolute:
+                raise self.error("a crevolute joint needs a revolute joint right before it "
+                                 "(CuikSuite's reader refuses it too)", kw)
+            coupled = next(j for j in reversed(self.joints) if j.coupled is None)
+            if coupled.kind != "revolute":
+                raise self.error("a chain of crevolute joints must start at a revolute joint "
+                                 "(CuikSuite refuses it too)", kw)
+            kind = "revolute"
+        self.prev_revolute = kind == "revolute"
         name = None
         if kind in ("sph_sph", "sph_prs_sph"):
             if self.is_op(":"):
@@ -689,7 +787,7 @@ class _Parser:
                                  "reader refuses it unnamed too: its grammar wants the name)")
             name = self.ident(f"the name of the {kind} joint")
         self.expect_op(":", f"after '{kind}'")
-        j = Joint(kind, kw, kw, (), [], name=name.text if name else None)
+        j = Joint(kind, kw, kw, (), [], name=name.text if name else None, coupled=coupled)
         self.joints.append(j)
         if kind == "fix":
             a = self.link_ref("the first of a fix joint")
@@ -782,6 +880,48 @@ def parse_world(text: str, file: str) -> World:
     return _Parser(text, file).parse()
 
 
+#: How deep includes may nest (CuikSuite's lexer has a fixed MAX_INCLUDES and stops with
+#: "Includes nested too deeply. A loop of includes?"); a cycle is found before, by name.
+#: CuikSuite's prefixes double in length at each level (see included_tokens): 10 levels
+#: make names of a few thousand characters at most.
+MAX_INCLUDE_DEPTH = 10
+
+
+def included_tokens(item: Token, string: Token, top: str) -> list:
+    """The tokens of the file an [INCLUDE] item names, as CuikSuite reads it (readworld.l,
+    Switch2File): the file's path relative to the directory of the top .world file (as
+    CuikSuite's GetFilePath(rw_filename), for nested includes too), every identifier of it
+    prefixed with 'PREFIX__' (an include inside an include: 'OUTER_PREFIX__'), its tokens
+    located in their own file. A file that includes itself, directly or not, is a located
+    error (CuikSuite would loop until its include stack overflows)."""
+    path = os.path.join(os.path.dirname(top), string.text)
+    chain = item.chain or (os.path.realpath(top),)
+    real = os.path.realpath(path)
+    where = string.span(top)
+    if real in chain:
+        names = [os.path.basename(f) for f in chain] + [os.path.basename(real)]
+        raise MbslError("[INCLUDE] cycle: " + " includes ".join(names), where)
+    if len(chain) > MAX_INCLUDE_DEPTH:
+        raise MbslError(f"[INCLUDE]s nested more than {MAX_INCLUDE_DEPTH} deep", where)
+    if not os.path.isfile(path):
+        raise MbslError(f"cannot open the included file '{string.text}' (looked for {path}, "
+                        "relative to the top .world file's folder, as CuikSuite does)", where)
+    check_size(path)
+    with open(path, "rb") as f:
+        text = decode(f.read())
+    # the prefix: the item's name in the top file; inside an include, CuikSuite's lexer
+    # has already prefixed the item's name ('OUTER__NAME') and Switch2File puts the outer
+    # prefix and '_' before it: 'OUTER_OUTER__NAME'
+    prefix = f"{item.prefix}_{item.text}" if item.prefix else item.text
+    out = []
+    for t in lex(text, path)[:-1]:
+        t.file, t.chain, t.prefix = path, chain + (real,), prefix
+        if t.kind == "id":
+            t.text = f"{prefix}__{t.text}"
+        out.append(t)
+    return out, path, text
+
+
 # ------------------------------------------------------------------ geometry
 
 def _norm(v) -> float:
@@ -849,6 +989,8 @@ class Imported:
     # the links' drawn geometry, for Mechanism.shapes: (kind, body, radius, points in the
     # body's frame, label); see _Writer.write_shapes
     shapes: tuple = ()
+    # the texts of the [INCLUDE]d files, by path (their diagnostics' excerpts)
+    sources: dict = field(default_factory=dict)
 
 
 _AXES = {(0, 0, 1): "z", (0, 0, -1): "-z", (0, 1, 0): "y", (0, -1, 0): "-y", (1, 0, 0): "x",
@@ -935,10 +1077,11 @@ class _Writer:
         self.lines: list[str] = []
         self.spans: dict[int, Span] = {}
         self.notes: list[Diagnostic] = []
+        self.centres: dict[str, float] = {}  # joint -> the centre of its angle's limit
 
     def span(self, t: Token, end: Optional[Token] = None) -> Span:
         s = t.span(self.file)
-        if end is not None and end.line == t.line:
+        if end is not None and end.line == t.line and end.file == t.file:
             s = s.to(end.span(self.file))
         return s
 
@@ -948,7 +1091,7 @@ class _Writer:
     def emit(self, text: str, t: Optional[Token] = None, comment: str = "",
              end: Optional[Token] = None) -> None:
         if t is not None:
-            comment = f"line {t.line}" + (f": {comment}" if comment else "")
+            comment = t.where() + (f": {comment}" if comment else "")
             self.spans[len(self.lines) + 1] = self.span(t, end)
         self.lines.append(text + (f"  # {comment}" if comment and text else
                                   f"# {comment}" if comment else ""))
@@ -959,12 +1102,13 @@ class _Writer:
             raise MbslError("no [LINKS]: a mechanism needs links (the first is the ground)",
                             file=self.file)
         for j in w.joints:
-            if j.kind == "in_patch":
-                raise self.error("'in_patch' (a point of one link on a ruled surface of "
-                                 "another, with patch coordinates as variables) has no MBSL "
-                                 "counterpart", j.token)
             for what, t in j.extra:
                 raise self.error(f"{what} cannot be expressed", t)
+            if j.coupled is not None:
+                self.check_coupling(j)
+            if j.kind == "universal" and j.range is not None and \
+                    (_one_value(j.range) or _one_value(j.ranges2)):
+                self.universal_held(j)
             if j.kind in ("revolute", "prismatic", "sph_prs_sph") and j.range is not None \
                     and j.range[1] - j.range[0] <= 1e-12 * max(1.0, abs(j.range[0])):
                 self.hold_still(j)
@@ -1132,7 +1276,7 @@ class _Writer:
         if self.assembled:
             self.emit("# The file's links are drawn in a pose that does not close the loops of "
                       "its joints")
-            lines = [str(j.token.line) for j in self.assembled]
+            lines = [j.token.where().replace("line ", "") for j in self.assembled]
             self.emit(f"# at line{'s' if len(lines) > 1 else ''} " + ", ".join(lines)
                       + ": the frames here are those of an assembled configuration (found")
             self.emit("# numerically), where every joint's axes agree.")
@@ -1165,7 +1309,7 @@ class _Writer:
                 fix = next(j for j in w.joints if j.kind == "fix" and l.name in
                            (j.links[0][0], j.links[1][0]))
                 self.emit(f"point {link_names[l.name]} = {body_of[l.name]}{self.vec(p)}", l.token,
-                          f"link '{l.name}' fixed to {body_of[l.name]} (line {fix.token.line}):"
+                          f"link '{l.name}' fixed to {body_of[l.name]} ({fix.token.where()}):"
                           " its origin")
         shapes = self.write_shapes(body_of)
 
@@ -1195,7 +1339,7 @@ class _Writer:
                                  "already hold together", j.token)
             ea = f"{ba}{self.vec(self.local(a, j.points[0]))}"
             eb = f"{bb}{self.vec(self.local(b, j.points[2]))}"
-            desc = f"{j.kind} {a} -- {b}"
+            desc = f"{j.token.text.lower() if j.coupled else j.kind} {a} -- {b}"
             if j.kind in ("revolute", "universal"):
                 n0 = _unit(_vsub(j.points[1], j.points[0]))
                 n1 = _unit(_vsub(j.points[3], j.points[2]))
@@ -1267,9 +1411,26 @@ class _Writer:
                 self.emit(f"leg {name}: {ea} -- {eb}", j.token, f"sph_prs_sph {j.name}", j.end)
                 lo, hi = j.range
                 limits.append((j, name, f"limit {name} in [{num(lo)}, {num(hi)}]"))
+            elif j.kind == "in_patch":
+                d = _vsub(j.points[1], j.points[0])
+                if _norm(d) < TOL:
+                    raise self.error("in_patch joint with a null normal (its two points on "
+                                     f"'{a}' coincide; CuikSuite refuses it too)", j.token)
+                normal = axis_in(a, _unit(d))
+                corners = ", ".join(self.vec(self.local(b, c)) for c in j.points[3:6])
+                self.emit(f"patch {name}: {ea} -- {eb} normal {self.vec(normal)} corners "
+                          f"{corners}", j.token, f"in_patch {a} -- {b}: the patch's "
+                          f"coordinates {name}_u, {name}_v", j.end)
         for j, name, text in limits:
             if text:
                 self.emit(text, j.range_token, f"the range of {name}")
+        for j in kin:
+            if j.coupled is not None:
+                name, other = joint_names[id(j)], joint_names[id(j.coupled)]
+                self.emit(f"eq {_cos_off(name, self.centres[name])} = "
+                          f"{_cos_off(other, self.centres[other])}", j.token,
+                          f"crevolute {name} coupled with {other} (line {j.coupled.token.line}): "
+                          "the cosines of their angles off their ranges' centres agree", j.end)
         for role in ("input", "output"):
             if self.roles.get(role):
                 self.emit(f"{role} " + ", ".join(self.roles[role]), None,
@@ -1311,7 +1472,7 @@ class _Writer:
                         robot_span, {l.name: (body_of[l.name], m_of(l.name),
                                               self.local(l.name, [0.0, 0.0, 0.0]))
                                      for l in w.links},
-                        ground, link_names, plane, shapes)
+                        ground, link_names, plane, shapes, dict(w.sources))
 
     def write_shapes(self, body_of: dict) -> tuple:
         """The links' cylinders, spheres, boxes and lines, as comments of the text (MBSL has
@@ -1343,7 +1504,7 @@ class _Writer:
                     self.emit(f"# 'mbslc draw {os.path.basename(self.file)}' draws them.")
                 self.emit("", t, f"link '{l.name}': {kind}{size} {where}")
                 out.append((kind, body, radius, tuple(local),
-                            f"{kind} of {l.name} (line {t.line})"))
+                            f"{kind} of {l.name} ({t.where()})"))
         return tuple(out)
 
     def hold_still(self, j: Joint) -> None:
@@ -1380,6 +1541,40 @@ class _Writer:
             what = f"a fix joint at the angle {num(value)}"
         self.w.notes.append((f"a range of one value holds this joint still: imported as {what}",
                              j.range_token))
+
+    def universal_held(self, j: Joint) -> None:
+        """A universal joint with a range of one value holds one of its angles still: it is
+        a revolute joint about its other axis (joint.c: θ1, the angle from R_A·r0 to R_B·n1
+        about R_A·n0, in the first range; θ2, from R_A·n0 to R_B·r1 about R_B·n1, in the
+        second). θ1 = a: R_B·n1 = R_A·Rot(n0, a)·r0, a revolute joint whose axis is
+        Rot(n0, a)·r0 on A and n1 on B, its angle θ2 (from R_A·n0 to R_B·r1 about it) in the
+        second range. θ2 = b: R_A·n0 = R_B·Rot(n1, -b)·r1, a revolute joint about n0 on A
+        and Rot(n1, -b)·r1 on B, its angle θ1 (from R_A·r0 to R_B·n1 about it) in the first
+        range. A second range of one value then holds the revolute joint still (a fix)."""
+        p0, p1, p2, p3 = j.points
+        n0, n1 = _unit(_vsub(p1, p0)), _unit(_vsub(p3, p2))
+        r0, r1 = _unit(j.refs[0]), _unit(j.refs[1])
+        if abs(_dot(r0, n0)) > 1e-6 or abs(_dot(r1, n1)) > 1e-6:
+            raise self.error("a reference vector is not perpendicular to its axis of the "
+                             "universal joint (CuikSuite refuses it too)", j.range_token)
+        if _one_value(j.range):
+            value = j.range[0]
+            axis = _apply(_axis_rotation(n0, value), r0)
+            j.points = [p0, [a + b for a, b in zip(p0, axis)], p2, p3]
+            j.range, j.refs = j.ranges2, [n0, r1]
+            held = "first"
+        else:
+            value = j.ranges2[0]
+            axis = _apply(_axis_rotation(n1, -value), r1)
+            j.points = [p0, p1, p2, [a + b for a, b in zip(p2, axis)]]
+            j.refs = [r0, n1]
+            held = "second"
+        j.kind, j.ranges2 = "revolute", None
+        self.w.notes.append((f"a range of one value holds this universal joint's {held} angle "
+                             f"still at {num(value)}: imported as a revolute joint about its "
+                             "other axis", j.range_token))
+        if _one_value(j.range):
+            self.hold_still(j)
 
     def perpendicular_axes(self, j: Joint, a0, a1) -> tuple:
         """A universal joint's axes as the text writes them, exactly perpendicular (MBSL
@@ -1675,7 +1870,9 @@ class _Writer:
         return out
 
     def angle_limit(self, name: str, rng, phi: float, sign: int, token: Token) -> str:
-        """limit NAME for CuikSuite's angle θ = sign·J + φ in rng (empty: a full turn)."""
+        """limit NAME for CuikSuite's angle θ = sign·J + φ in rng (empty: a full turn). The
+        limit's centre, where cos(J - centre) = cos(θ - CuikSuite's centre), in
+        self.centres[name] (a crevolute's coupling)."""
         lo, hi = rng
         if hi - lo >= 2 * math.pi - 1e-12:
             self.notes.append(_note(f"no limit for '{name}': its range [{num(lo)}, {num(hi)}] "
@@ -1687,7 +1884,27 @@ class _Writer:
         centre = (lo2 + hi2) / 2
         shift = 2 * math.pi * round(centre / (2 * math.pi))
         lo2, hi2 = lo2 - shift, hi2 - shift
+        self.centres[name] = (lo2 + hi2) / 2
         return f"limit {name} in [{num(lo2)}, {num(hi2)}]"
+
+    def check_coupling(self, j: Joint) -> None:
+        """A crevolute joint (joint.c, GenerateJointRangeEquations: the equation cos1 =
+        cos2 of the two joints' range variables, the cosines of their angles off their
+        ranges' centres): both joints limited (as CuikSuite requires), by a range neither
+        of a full turn (no centre: MBSL writes no limit for it) nor of one value (the joint
+        held still: the coupling would hold the other at its centre, with a degenerate
+        equation)."""
+        for k, who in ((j, "the crevolute joint"), (j.coupled, "the joint it is coupled with")):
+            if k.range is None:
+                raise self.error(f"a crevolute coupling needs both joints limited: {who} "
+                                 f"(line {k.token.line}) has no range (CuikSuite refuses it "
+                                 "too)", j.token)
+            lo, hi = k.range
+            if hi - lo >= 2 * math.pi - 1e-12 or hi - lo <= 1e-12 * max(1.0, abs(lo)):
+                raise self.error(f"a crevolute coupling with {who} (line {k.token.line}), "
+                                 f"whose range [{num(lo)}, {num(hi)}] is "
+                                 + ("a full turn" if hi - lo > 1 else "one value")
+                                 + ", is not expressed", k.range_token)
 
     def revolute_limit(self, j: Joint, name: str, axis, a: str, b: str, sign: int = 1) -> str:
         """The limit of CuikSuite's range on our joint angle; sign -1 where our angle turns
@@ -1703,6 +1920,18 @@ class _Writer:
                                  "joint's axis (CuikSuite refuses it too)", j.range_token)
         # θ (CuikSuite's) = J + φ, φ the angle from r0 to r1 about the axis at J = 0
         return self.angle_limit(name, j.range, _angle(axis, r0, r1), sign, j.range_token)
+
+
+def _one_value(rng) -> bool:
+    """A range [lo, hi] of one value (CuikSuite holds its joint still)."""
+    return rng is not None and rng[1] - rng[0] <= 1e-12 * max(1.0, abs(rng[0]))
+
+
+def _cos_off(name: str, centre: float) -> str:
+    """cos(NAME - centre) as MBSL text."""
+    if abs(centre) < 1e-15:
+        return f"cos({name})"
+    return f"cos({name} {'-' if centre > 0 else '+'} {num(abs(centre))})"
 
 
 def _angle(axis, x, y) -> float:

@@ -545,6 +545,10 @@ class SpatialLowering(Lowering):
                 self.need_low(self.class_of[b])
             if j.kind == "rps":
                 self.need_low(self.class_of[j.first.body])
+            if j.kind == "patch":  # R·a·u, R·n·l
+                for b in (j.first.body, j.second.body):
+                    if self.rotating(b) is not None:
+                        self.need_low(self.class_of[b])
             if j.kind in ("leg", "rod", "rps"):
                 for end in (j.first, j.second):
                     for cls, _ in self.world(end).terms:
