@@ -35,7 +35,7 @@ spherical joints where they can.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 import sympy
@@ -92,6 +92,13 @@ class Frame:
     cs: Optional[tuple] = None  # layer: (cos φ, sin φ) in the system's variables
     degree: int = 1  # the degree of its axes' entries in the system's variables
     implicit: Optional[int] = None  # free: the third axis, dropped (finish), as p x q
+    # a defined frame's axes that no other equation uses, dropped (finish): axis -> its
+    # value, the right-hand sides of the equations that defined its variables
+    dropped: dict = field(default_factory=dict)
+
+    def kept(self, k: int) -> bool:
+        """Whether axis k is variables of the system (not dropped by finish)."""
+        return k != self.implicit and k not in self.dropped
 
     def columns(self):
         if self.names is not None:
@@ -99,6 +106,8 @@ class Frame:
             if self.implicit is not None:
                 r = self.implicit
                 cols[r] = [expand(e) for e in cross(cols[(r + 1) % 3], cols[(r + 2) % 3])]
+            for k, value in self.dropped.items():
+                cols[k] = list(value)
             return cols
         if self.exprs is not None:
             return self.exprs
@@ -245,22 +254,61 @@ class SpatialLowering(Lowering):
             if len(own) != 3 or any(e.expr.free_symbols & third for k, e in
                                     enumerate(self.equations) if k not in own):
                 continue
-            self.equations = [e for k, e in enumerate(self.equations) if k not in own]
-            names = {s.name for s in third}
-            self.variables = [v for v in self.variables if v.name not in names]
             f.implicit = r
             cols = f.columns()
-            value = {sympy.Symbol(n): e for n, e in zip(f.names[r], cols[r])}
-            for key, qty in list(self.quantities.items()):
-                e = qty._expr
-                if e is not None and getattr(e, "free_symbols", set()) & third:
-                    self.quantities[key] = Quantity(qty.kind, e.xreplace(value), tuple(
-                        n for n in qty.variables if n not in names))
-                elif qty.variables and set(qty.variables) & names:
-                    self.quantities[key] = Quantity(qty.kind, qty._expr, tuple(
-                        n for n in qty.variables if n not in names), qty.make)
-            self._term_cache.clear()
-            self._coords_cache.clear()
+            self._drop_axis(own, {sympy.Symbol(n): e for n, e in zip(f.names[r], cols[r])})
+        # a defined frame's axis (a universal's or a layer's frame: each entry its own
+        # equation, v = value) that no other equation uses: its three variables and
+        # equations go, and the axis is its value wherever one needs it (a picture, a
+        # position). Each dropped variable is a function of the others, used nowhere
+        # else: the configurations are the same, projected, and the rank conditions too
+        # (its row's multiplier had to vanish). The 6-UPS's legs use only their w axis.
+        for rep, f in self.frames.items():
+            if f.kind == "free" or f.names is None or rep in posed or rep in turned:
+                continue
+            for k, axis in enumerate(f.names):
+                syms = [sympy.Symbol(n) for n in axis]
+                column = set(syms)
+                if any(self.quantities[f"{n}.{x}"].expr.free_symbols & column
+                       for n in self.mentioned for x in self.axes
+                       if f"{n}.{x}" in self.quantities):
+                    continue
+                own: dict = {}
+                for i, e in enumerate(self.equations):
+                    hit = e.expr.free_symbols & column
+                    if not hit:
+                        continue
+                    sym = next(iter(hit))
+                    rest = e.expr - sym
+                    if len(hit) != 1 or e.origin is not f.origin or sym in own \
+                            or sym in rest.free_symbols:
+                        own = {}
+                        break
+                    own[sym] = (i, -rest)
+                if len(own) != 3:
+                    continue
+                f.dropped[k] = [expand(own[sym][1]) for sym in syms]
+                self._drop_axis([i for i, _ in own.values()],
+                                {sym: value for sym, (_, value) in own.items()})
+
+    def _drop_axis(self, rows, value: dict):
+        """Remove the equations ``rows`` and the variables ``value`` maps to their values,
+        which then stand in every quantity for them."""
+        dropped = set(value)
+        names = {s.name for s in dropped}
+        rows = set(rows)
+        self.equations = [e for k, e in enumerate(self.equations) if k not in rows]
+        self.variables = [v for v in self.variables if v.name not in names]
+        for key, qty in list(self.quantities.items()):
+            e = qty._expr
+            if e is not None and getattr(e, "free_symbols", set()) & dropped:
+                self.quantities[key] = Quantity(qty.kind, e.xreplace(value), tuple(
+                    n for n in qty.variables if n not in names))
+            elif qty.variables and set(qty.variables) & names:
+                self.quantities[key] = Quantity(qty.kind, qty._expr, tuple(
+                    n for n in qty.variables if n not in names), qty.make)
+        self._term_cache.clear()
+        self._coords_cache.clear()
 
     def written(self, j: Joint) -> Joint:
         chain = getattr(self, "chains", {}).get(j.name)
@@ -644,7 +692,7 @@ class SpatialLowering(Lowering):
                 continue
             f = self.frames[self.class_of[b.name]]
             out[b.name] = None if f.names is None else tuple(
-                n for k, axis in enumerate(f.names) if k != f.implicit for n in axis)
+                n for k, axis in enumerate(f.names) if f.kept(k) for n in axis)
         return out
 
     def columns(self, body_or_class: str):
