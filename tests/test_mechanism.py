@@ -39,6 +39,7 @@ from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 
 from conftest import EXAMPLES, ROOT, SOLUTIONS, compile_example
+from mbsl.algebra import reduce_unit_norms
 from mbsl.driver import compile_file, compile_text
 from mbsl.numeric import PHI_KINDS, NumericSystem, numeric_rank
 from mbsl.passes import Options
@@ -597,15 +598,20 @@ def twin_map(name) -> dict:
 
 def polynomials(system, kinds, rename=None) -> list:
     """The equations of the given kinds as normalized polynomials: {monomial: coefficient}
-    with the constants' values substituted, divided by the coefficient of the greatest
-    monomial (so that scaling and sign do not matter)."""
+    with the constants' values substituted, k·c² + k·s² of an angle written k (the
+    lowering writes a leg's |P - Q|² so; a twin typed by hand may not), divided by the
+    coefficient of the greatest monomial (so that scaling and sign do not matter)."""
     values = system.constant_values()
     subs = {sympy.Symbol(a): sympy.Symbol(b) for a, b in (rename or {}).items()}
+    circles = [(sympy.Symbol(a.cos).xreplace(subs), sympy.Symbol(a.sin).xreplace(subs))
+               for a in system.angles]
     out = []
     for eq in system.equations:
         if eq.kind not in kinds:
             continue
         expr = sympy.expand(eq.expr.xreplace(values).xreplace(subs))
+        if eq.kind == "kinematic":  # not the circles themselves
+            expr = reduce_unit_norms(expr, circles, {})
         gens = sorted(expr.free_symbols, key=lambda g: g.name)
         poly = {}
         for monomial, coef in sympy.Poly(expr, *gens).terms():

@@ -145,7 +145,8 @@ def gough_legs(p, r) -> dict:
 
 def gough_ups(p, r) -> dict:
     """The 6-UPS configuration: each lower body's frame Rot(x, a)·Rot(y, b) turns its z
-    axis onto the leg, w = (sin b, -sin a cos b, cos a cos b)."""
+    axis onto the leg, w = (sin b, -sin a cos b, cos a cos b); of that frame only w is
+    variables (the strokes multiply it; u and v, which no equation uses, are left out)."""
     out = {f"platform_{c}": p[i] for i, c in enumerate("xyz")}
     out.update(frame("platform", r))
     for i, d in enumerate(np.asarray(p) + PLATFORM @ r.T - BASE):
@@ -155,7 +156,8 @@ def gough_ups(p, r) -> dict:
         a = np.arctan2(-w[1], w[2])
         lower = rot(X, a) @ rot(Y, b)
         assert np.allclose(lower[:, 2], w)
-        out.update(frame(f"lower{i + 1}", lower))
+        out.update({k: v for k, v in frame(f"lower{i + 1}", lower).items()
+                    if k.startswith(f"lower{i + 1}_w")})
         out.update(angle(f"u{i + 1}_1", a))
         out.update(angle(f"u{i + 1}_2", b))
         out[f"l{i + 1}"] = n
