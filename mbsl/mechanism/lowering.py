@@ -237,9 +237,8 @@ class Lowering:
 
     def locate(self, body: str, coords) -> tuple:
         """World coordinates of a point given in a body's frame (numbers), for pictures."""
-        return self.coords(self.origin_of[body].plus(
-            self.rotating(body), tuple(sympy.Float(c, 17) if not isinstance(c, sympy.Basic)
-                                       else c for c in coords)))
+        return self.coords(self.origin_of[body].plus(self.rotating(body),
+                                                     exact_coords(coords)))
 
     def coords(self, pos: Position) -> tuple:
         # Each position's sum is built once from its terms: adding the terms one at a time
@@ -437,7 +436,7 @@ class Lowering:
         a = [y - x for x, y in zip(c0, c2)]
         b = [y - x for x, y in zip(c0, c1)]
         d = [w - x - y + z for w, x, y, z in zip(c0, c1, c2, c3)]
-        return a, b, d, (_cross(a, b), _cross(a, d), _cross(d, b))
+        return a, b, d, (cross(a, b), cross(a, d), cross(d, b))
 
     def patch_needs_w(self, j: Joint) -> bool:
         """w = u·v as a variable of its own: where the second body turns and the patch is
@@ -452,9 +451,6 @@ class Lowering:
         uv in [0, 1], then its square root (never below 0)."""
         _, _, _, (n0, n1, n2) = self.patch_vectors(j)
         f = [[self.num(x) for x in n] for n in (n0, n1, n2)]
-
-        def dot(p, q):
-            return sum(x * y for x, y in zip(p, q))
         lo = hi = dot(f[0], f[0])
         for c in (dot(f[1], f[1]), dot(f[2], f[2]), 2 * dot(f[0], f[1]), 2 * dot(f[0], f[2]),
                   2 * dot(f[1], f[2])):
@@ -478,7 +474,8 @@ class Lowering:
         frame; the first body's unit normal n, scaled by l >= 0, is the patch's normal there,
         l·R1·n = R2·N(u, v) (so n points to the side a × b points to); with w, w = u·v."""
         u, v = (sympy.Symbol(f"{j.name}_{k}") for k in PATCH_PARAMETERS)
-        w = sympy.Symbol(f"{j.name}_w") if self.patch_needs_w(j) else u * v
+        needs_w = self.patch_needs_w(j)
+        w = sympy.Symbol(f"{j.name}_w") if needs_w else u * v
         l = sympy.Symbol(f"{j.name}_l")
         a, b, d, (n0, n1, n2) = self.patch_vectors(j)
         second = self.rotating(j.second.body)
@@ -497,8 +494,8 @@ class Lowering:
         origin = self.joint_origin(j, "normal of")
         for axis, nk, a0, a1, a2 in zip(self.axes, n, t0, t1, t2):
             self.eq(l * nk - (a0 + u * a1 + v * a2), origin, f"l*n{axis} = N{axis}")
-        if self.patch_needs_w(j):
-            self.eq(sympy.Symbol(f"{j.name}_w") - u * v,
+        if needs_w:
+            self.eq(w - u * v,
                     self.joint_origin(j, "the product w = u*v of"), f"{j.name}_w = {u}*{v}")
 
     def leg_range(self, j: Joint) -> Interval:
@@ -826,7 +823,6 @@ class Lowering:
         return {"bodies": bodies, "joints": joints, "points": points, "directions": directions,
                 "dim": self.dim}
 
-
     def draw_at(self, anchor) -> tuple:
         """World coordinates of a joint end or point of the model as written, for pictures."""
         return self.coords(self.world(anchor))
@@ -837,8 +833,17 @@ class Lowering:
         return self.coords(Position(zero, None, {(self.rotating(body), None): list(vec)}))
 
 
-def _cross(p, q) -> list:
+def cross(p, q) -> list:
     return [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]]
+
+
+def dot(p, q):
+    return sum(a * b for a, b in zip(p, q))
+
+
+def exact_coords(coords) -> tuple:
+    """Coordinates given as numbers (a shape's points) as SymPy floats, exact ones kept."""
+    return tuple(sympy.Float(c, 17) if not isinstance(c, sympy.Basic) else c for c in coords)
 
 
 def _end_text(a) -> str:

@@ -43,7 +43,7 @@ import sympy
 from ..algebra import expand
 from ..errors import MbslError, Note
 from ..ir import Angle, Origin, Variable
-from .lowering import ONE, ZERO, Interval, Lowering, Quantity
+from .lowering import ONE, ZERO, Interval, Lowering, Quantity, cross, dot, exact_coords
 from .model import Joint, Model, spanning_tree, unit_vector
 
 FRAME = ("u", "v", "w")
@@ -57,14 +57,6 @@ def rotation(axis, c, s):
     a = sympy.Matrix(axis)
     cross = sympy.Matrix([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
     return c * sympy.eye(3) + s * cross + (1 - c) * (a * a.T)
-
-
-def cross(p, q):
-    return [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]]
-
-
-def dot(p, q):
-    return sum(a * b for a, b in zip(p, q))
 
 
 @dataclass
@@ -243,11 +235,7 @@ class SpatialLowering(Lowering):
             p, q = self.free_pair(rep)
             r = 3 - p - q
             third = {sympy.Symbol(n) for n in f.names[r]}
-            # an eq or limit statement may use a point's or body's coordinates (lowered
-            # after the mechanism, from the quantities): they must not need the axis
-            if any(self.quantities[f"{n}.{x}"].expr.free_symbols & third
-                   for n in self.mentioned for x in self.axes
-                   if f"{n}.{x}" in self.quantities):
+            if self._mentioned_use(third):
                 continue
             own = [k for k, e in enumerate(self.equations)
                    if e.origin is f.origin and e.expr.free_symbols & third]
@@ -269,9 +257,7 @@ class SpatialLowering(Lowering):
             for k, axis in enumerate(f.names):
                 syms = [sympy.Symbol(n) for n in axis]
                 column = set(syms)
-                if any(self.quantities[f"{n}.{x}"].expr.free_symbols & column
-                       for n in self.mentioned for x in self.axes
-                       if f"{n}.{x}" in self.quantities):
+                if self._mentioned_use(column):
                     continue
                 own: dict = {}
                 for i, e in enumerate(self.equations):
@@ -290,6 +276,13 @@ class SpatialLowering(Lowering):
                 f.dropped[k] = [expand(own[sym][1]) for sym in syms]
                 self._drop_axis([i for i, _ in own.values()],
                                 {sym: value for sym, (_, value) in own.items()})
+
+    def _mentioned_use(self, symbols: set) -> bool:
+        """Whether an eq or limit statement's coordinates (of a point or body it names,
+        lowered after the mechanism, from the quantities) need one of ``symbols``."""
+        return any(self.quantities[f"{n}.{x}"].expr.free_symbols & symbols
+                   for n in self.mentioned for x in self.axes
+                   if f"{n}.{x}" in self.quantities)
 
     def _drop_axis(self, rows, value: dict):
         """Remove the equations ``rows`` and the variables ``value`` maps to their values,
@@ -431,8 +424,7 @@ class SpatialLowering(Lowering):
 
     def locate(self, body: str, coords) -> tuple:
         if body in getattr(self, "removed", {}):
-            return self._removed_point(body, tuple(sympy.Float(c, 17) if not isinstance(
-                c, sympy.Basic) else c for c in coords))
+            return self._removed_point(body, exact_coords(coords))
         return super().locate(body, coords)
 
     def orientation(self):
@@ -835,7 +827,7 @@ class SpatialLowering(Lowering):
             # of a frame turned from another)
             self.quantities[f"{b.name}.orientation"] = Quantity(
                 "orientation", None, names,
-                make=lambda f=f: sympy.ImmutableMatrix(3, 3, lambda i, k: f.columns()[k][i]))
+                make=lambda f=f: sympy.ImmutableMatrix(f.columns()).T)
             for k, axis in enumerate("xyz"):
                 self.quantities[f"{b.name}.{axis}_axis"] = Quantity(
                     "direction", None, names[3 * k: 3 * k + 3],
