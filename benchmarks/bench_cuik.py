@@ -1,7 +1,7 @@
 """Benchmark: the real CUIK solver on mbslc's systems and on hand-written twins.
 
     python benchmarks/bench_cuik.py [--cuik PATH] [--repeat N] [--only NAME,...]
-                                    [--sigma S] [--keep DIR]
+                                    [--sigma S] [--limit SECONDS] [--keep DIR]
     python benchmarks/bench_cuik.py --file LABEL=SYSTEM.cuik:TRACED.mbs [--sigma S] ...
 
 For each case, the system mbslc derives from a mechanism (or from equations)
@@ -14,7 +14,9 @@ the completeness: the share of the points ``mbslc trace`` finds on the set
 (SIGMA, max-norm, in the configuration variables) of a solution box, as
 ``mbslc trace --compare`` counts it, and the share of the boxes a traced
 curve crosses. Each system is compared with its own trace. Medians of the
-repeats, and the ratio of mbslc's median CPU time to its twin's.
+repeats, and the ratio of mbslc's median CPU time to its twin's. A run that
+takes longer than its case's limit (or --limit) in wall seconds is stopped
+and its row says so, with the boxes it had written.
 
 ``--file LABEL=SYSTEM.cuik:TRACED.mbs`` runs a given .cuik file as it is (a
 .param with --sigma is written beside it) and compares its boxes with the
@@ -55,6 +57,7 @@ class Case:
     derived: Path  # mbslc's system: a mechanism, or equations where the twin is the report's
     twin: Path  # the same singular set written by hand
     sigma: float  # short enough for a benchmark (seconds to a minute per run)
+    limit: Optional[float] = None  # wall seconds a run may take before it is stopped
 
 
 CASES = (
@@ -88,12 +91,25 @@ CASES = (
     # the spec's Gough-Stewart section, against each leg's |P + R b - A|^2 typed out
     Case("gough_stewart", EXAMPLES / "gough_stewart.mbs", BENCH / "twins" / "gough_stewart_eq.mbs",
          0.05),
+    # the spec's Gough-Stewart section from leg bodies (6-UPS: each leg's direction kept),
+    # against gough_stewart's twin: the same platform section (stopped after 10 minutes)
+    Case("gough_stewart_ups", EXAMPLES / "gough_stewart_ups.mbs",
+         BENCH / "twins" / "gough_stewart_eq.mbs", 0.05, limit=600.0),
+    # the PUMA-like arm's section in (j3, j5), singular w.r.t. the hand's pose, against its
+    # forearm's absolute angle and its wrist's frames by hand (stopped after 10 minutes)
+    Case("puma_arm", EXAMPLES / "puma_arm.mbs", BENCH / "twins" / "puma_arm_eq.mbs", 0.1,
+         limit=600.0),
 )
+
+
+class TimeUp(Exception):
+    """A run took longer than its limit (raised from solve.run's progress callback, which
+    stops the solver on the way out)."""
 
 
 @dataclass
 class Outcome:
-    cpu: float  # CUIK's user time
+    cpu: Optional[float]  # CUIK's user time; None: stopped at the limit, unfinished
     boxes: int
     points_share: float  # traced points within SIGMA of a box
     boxes_share: float  # boxes crossed by a traced curve
@@ -130,15 +146,28 @@ def compile_cuik(path: Path, sigma: float) -> tuple[str, str, int]:
             system.n_variables)
 
 
+def _stopper(limit: Optional[float]):
+    """A progress callback for solve.run that stops the run after ``limit`` wall seconds."""
+    def progress(elapsed: float, boxes: int) -> None:
+        if limit is not None and elapsed > limit:
+            raise TimeUp(boxes)
+    return progress
+
+
 def solve_once(binary: str, folder: Path, name: str, cuik: str, param: str,
-               keep: Optional[Path]):
-    """Run cuik on the texts in a fresh folder: the .sol read back."""
+               keep: Optional[Path], limit: Optional[float] = None):
+    """Run cuik on the texts in a fresh folder: (the .sol read back, None), or (None, the
+    boxes written so far) where the run was stopped at its limit."""
     from mbsl.frontend.sol import read_file
     from mbsl.solve import run
     work = Path(tempfile.mkdtemp(prefix=f"{name}-", dir=folder))
     (work / f"{name}.cuik").write_text(cuik, encoding="utf-8")
     (work / f"{name}.param").write_text(param, encoding="utf-8")
-    outcome = run(binary, str(work), name)
+    try:
+        outcome = run(binary, str(work), name, progress=_stopper(limit), interval=1.0)
+    except TimeUp as up:
+        shutil.rmtree(work)
+        return None, up.args[0]
     if outcome.returncode != 0:
         from mbsl.solve import log_tail
         sys.exit(f"{binary} {name} exited with status {outcome.returncode}:\n"
@@ -158,7 +187,7 @@ def solve_once(binary: str, folder: Path, name: str, cuik: str, param: str,
         sys.exit(f"{name}: mbslc cannot read CUIK's solution file{where} ({e.message}); the "
                  f"run's files are kept in {saved}")
     shutil.rmtree(work)
-    return sol
+    return sol, None
 
 
 def measure(sol, traced) -> tuple[float, float, int]:
@@ -170,10 +199,16 @@ def measure(sol, traced) -> tuple[float, float, int]:
 
 
 def run_system(label: str, binary: str, folder: Path, cuik: str, param: str, n_var: int,
-               traced, repeat: int, keep: Optional[Path]) -> list[Outcome]:
+               traced, repeat: int, keep: Optional[Path],
+               limit: Optional[float] = None) -> list[Outcome]:
     out = []
     for k in range(repeat):
-        sol = solve_once(binary, folder, label, cuik, param, keep)
+        sol, boxes = solve_once(binary, folder, label, cuik, param, keep, limit)
+        if sol is None:  # stopped at the limit: the next runs would be too
+            print(f"  {label} run {k + 1}: unfinished, stopped after {limit:g} s with {boxes} "
+                  "boxes", file=sys.stderr, flush=True)
+            out.append(Outcome(None, boxes, float("nan"), float("nan"), 0, n_var))
+            break
         if not sol.complete or sol.statistics is None or sol.statistics.user_time is None:
             sys.exit(f"{label}: CUIK's solution file has no statistics (interrupted?)")
         share, boxes_share, n_points = measure(sol, traced)
@@ -186,7 +221,10 @@ def run_system(label: str, binary: str, folder: Path, cuik: str, param: str, n_v
     return out
 
 
-def median_row(label: str, runs: list[Outcome]) -> dict:
+def median_row(label: str, runs: list[Outcome], limit: Optional[float] = None) -> dict:
+    if runs[-1].cpu is None:
+        return {"label": label, "n": runs[0].n_variables, "cpu": None, "limit": limit,
+                "boxes": runs[-1].boxes}
     return {"label": label, "n": runs[0].n_variables,
             "cpu": statistics.median(r.cpu for r in runs),
             "cpus": [r.cpu for r in runs],
@@ -196,6 +234,9 @@ def median_row(label: str, runs: list[Outcome]) -> dict:
 
 
 def fmt(row: dict) -> str:
+    if row["cpu"] is None:
+        return (f"{row['n']} | unfinished: stopped after {row['limit']:g} s wall | "
+                f"{row['boxes']:,} so far | | ")
     times = " / ".join(f"{c:.1f}" for c in row["cpus"])
     return (f"{row['n']} | {row['cpu']:.1f} ({times}) | {row['boxes']:,.0f} | "
             f"{100 * row['points']:.2f} % | {100 * row['curves']:.2f} %")
@@ -214,11 +255,16 @@ def main() -> int:
                    metavar="LABEL=SYSTEM.cuik:TRACED.mbs or LABEL=SYSTEM.mbs",
                    help="also run this .cuik file as it is, against the trace of TRACED.mbs "
                    "(or this .mbs file, compiled, against its own trace); repeatable")
+    p.add_argument("--limit", type=float, default=None, metavar="SECONDS",
+                   help="stop a run after this many wall seconds and report it unfinished "
+                   "(default: each case's own, most have none)")
     p.add_argument("--keep", type=Path, default=None, metavar="DIR",
                    help="copy every run's .cuik, .param, .sol and .log into DIR")
     args = p.parse_args()
     if args.repeat < 1:
         p.error("--repeat must be at least 1")
+    if args.limit is not None and not args.limit > 0:
+        p.error("--limit must be a positive number of seconds")
     from mbsl.solve import CuikNotFound, find_cuik
     try:
         binary = find_cuik(args.cuik)
@@ -254,10 +300,13 @@ def main() -> int:
             for label, path in (("mbslc", case.derived), ("twin", case.twin)):
                 cuik, param, n_var = compile_cuik(path, sigma)
                 stem = f"{case.name}_{label}"
+                limit = args.limit if args.limit is not None else case.limit
                 rows.append(median_row(label, run_system(
                     stem, binary, folder, cuik, param, n_var, traces.get(path), args.repeat,
-                    args.keep)))
-            if rows[1]["cpu"] > 0:
+                    args.keep, limit), limit))
+            if rows[0]["cpu"] is None or rows[1]["cpu"] is None:
+                ratio = "—"
+            elif rows[1]["cpu"] > 0:
                 ratio = f"x{rows[0]['cpu'] / rows[1]['cpu']:.2f}"
             else:  # CUIK timed both at 0 s (a few boxes): no ratio
                 ratio = "both 0 s" if rows[0]["cpu"] == 0 else "inf"
@@ -276,7 +325,8 @@ def main() -> int:
                 param = render_param(compile_file(str(traced)), _options(sigma, system.name))
                 n_var = sum(1 for _ in _variables(cuik))
             row = median_row(label, run_system(label, binary, folder, cuik, param, n_var,
-                                               traces.get(traced), args.repeat, args.keep))
+                                               traces.get(traced), args.repeat, args.keep,
+                                               args.limit), args.limit)
             lines.append(f"| {label} | `{system}` (traced: `{traced}`) | {sigma:g} | {fmt(row)} "
                          "| |")
     print("\n".join(lines))

@@ -182,3 +182,20 @@ def test_gough_stewart_twin_has_the_mechanisms_singular_set():
     twin = _traced_p(BENCH / "twins" / "gough_stewart_eq.mbs", ("x", "y", "z"))
     _same_curves(ours, twin, at_least=100)
     assert np.allclose(twin[:, 2], 1.0) and np.allclose(ours[:, 2], 1.0)
+
+
+def test_puma_twin_has_the_mechanisms_singular_set():
+    """benchmarks/twins/puma_arm_eq.mbs (the forearm's absolute angle g = j2 + j3, the
+    wrist's frames by hand) traces the example's section, compared in (cos, sin) of the
+    forearm's absolute angle and of j5. The twin's curves at j5 = pi are reached from
+    400 seeds, not from the default 200 (the example's from 200)."""
+    ours = _traced_p(EXAMPLES / "puma_arm.mbs", ("c_fore", "s_fore", "c_j5", "s_j5"))
+    system = compile_file(str(BENCH / "twins" / "puma_arm_eq.mbs"))
+    num = NumericSystem.from_system(system)
+    twin = trace(num, 400, STEP, 0).points[:, [num.index(n) for n in ("cg", "sg", "c5", "s5")]]
+    _same_curves(ours, twin, at_least=1000)
+    # the textbook's families on the section: the wrist (sin j5 = 0) and the elbow
+    # (sin j3 = 0, j3 = g - 0.5) are among the curves
+    j5 = np.arctan2(twin[:, 3], twin[:, 2])
+    j3 = np.arctan2(twin[:, 1], twin[:, 0]) - 0.5
+    assert np.sum(np.abs(np.sin(j5)) < 1e-6) > 100 and np.sum(np.abs(np.sin(j3)) < 1e-6) > 100
