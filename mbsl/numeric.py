@@ -15,7 +15,7 @@ itself does not pay for numpy and scipy at start-up.
     num.J(x)      # dense Jacobian, shape (m, n)
     project(num, x0)   # the point of the solution set reached from x0, or None
 
-The projection (bounded Gauss-Newton, least_squares as fallback) lives here, not in
+The projection (bounded Gauss-Newton, a bounded Levenberg-Marquardt as fallback) lives here, not in
 trace, because both trace's seeds and assembled_configurations use it.
 """
 
@@ -579,34 +579,92 @@ def accept(num: NumericSystem, x: np.ndarray) -> Optional[np.ndarray]:
     return None
 
 
+def _across_sign(num: NumericSystem, y: np.ndarray) -> np.ndarray:
+    """y, or y with -ξ where its first multiplier is below its bound 0: the ranges fix ξ's
+    sign (ξ1 >= 0), and the system is invariant under ξ -> -ξ (|F| is the same there), so
+    a step across ξ1 = 0 lands on the same configuration with the other sign. (Clipped at
+    ξ1 = 0 instead, a descent stalls there on the four-bar, |F| at 0.23.)"""
+    mult = list(num.multipliers)
+    if mult and num.lo[mult[0]] == 0.0 and y[mult[0]] < 0.0:
+        y = y.copy()
+        y[mult] = -y[mult]
+    return y
+
+
+def descend(num: NumericSystem, x0: np.ndarray, evaluations: int = 50) -> np.ndarray:
+    """A bounded Levenberg-Marquardt from x0 towards min |F|² over the ranges: the point
+    reached after `evaluations` evaluations of F and J (fewer where F vanishes).
+
+    Each step is -D Jₛᵀ(Jₛ Jₛᵀ + μ I)⁻¹ F with Jₛ = J D, D the inverse of J's largest
+    column norms so far (as least_squares' x_scale="jac"), clipped to the ranges; a
+    variable at a bound whose gradient points out of its range is held there (its column
+    left out), so that a clipped step still descends. A step is taken where it lowers
+    |F|, and μ falls by 3; else μ doubles, and doubles faster while steps keep failing
+    (Nielsen's rule). A step across the bound ξ1 = 0 of the multipliers goes to -ξ
+    (_across_sign) instead of stopping there. The m x m form from J's entries
+    (normal_matrix) costs about what a Newton step costs, at any size."""
+    lo, hi = num.lo, num.hi
+    cols = num._cols
+    x = np.clip(x0, lo, hi)
+    f, entries = num.J_entries(x)
+    cost = f @ f
+    norms = np.zeros(num.n)  # the largest column norms of J seen
+    eye = np.eye(num.m)
+    mu, nu = None, 2.0
+    for _ in range(evaluations - 1):
+        if not np.isfinite(cost) or np.max(np.abs(f), initial=0.0) < 1e-14:
+            break
+        g = num.JT_times(entries, f)
+        held = (hi <= lo) | ((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0))
+        norms = np.maximum(norms, np.sqrt(np.bincount(cols, entries * entries,
+                                                      minlength=num.n)))
+        d = np.where(held | (norms == 0), 0.0, 1.0 / np.where(norms > 0, norms, 1.0))
+        scaled = entries * d[cols]
+        normal = num.normal_matrix(scaled)
+        if mu is None:
+            mu = 1e-3 * max(float(np.max(np.diagonal(normal), initial=0.0)), 1e-12)
+        try:
+            step = -d * num.JT_times(scaled, solve(normal + mu * eye, f))
+        except np.linalg.LinAlgError:
+            step = None
+        if step is None or not np.all(np.isfinite(step)):
+            mu *= nu
+            nu *= 2
+            continue
+        y = np.clip(_across_sign(num, x + step), lo, hi)
+        fy, ey = num.J_entries(y)
+        trial = fy @ fy
+        if trial < cost:  # (False for nan)
+            x, f, entries, cost = y, fy, ey, trial
+            mu, nu = mu / 3, 2.0
+        else:
+            mu *= nu
+            nu *= 2
+    return x
+
+
 def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
-            tr_solver: str = "exact", newton: bool = True) -> Optional[np.ndarray]:
+            newton: bool = True) -> Optional[np.ndarray]:
     """The point of the solution set reached from x0, or None.
 
     First a bounded Gauss-Newton (minimum-norm Newton steps, each iterate projected on
-    the ranges: cheap, under a millisecond); if it fails and fallback is set, scipy's
-    bounded least_squares (trust-region reflective, its subproblems by SVD, or by LSMR
-    for trace's seeds on a system of more than LARGE variables: 2 ms less per iteration
-    on a 109x110 system, and as many seeds reach the set), polished by Newton. Without newton, the least_squares part alone (the
-    caller has tried Newton from x0)."""
+    the ranges: cheap, under a millisecond); if it fails and fallback is set, the bounded
+    Levenberg-Marquardt of descend (50 evaluations), polished by Newton where it got
+    |F| below 1e-3. It replaces scipy's trust-region least_squares (25 evaluations):
+    from the random starts where Newton fails it reaches the set as often or more often
+    on 8 of 10 examples (the four-bar 60 of 60 against 28, the 6-UPS 38 against 10; the
+    rotary Delta 10 against 14, the 3-RPS 25 against 31), at a twentieth to a fortieth of
+    the time, and without SciPy's optimize module (0.06 s of import). Without newton,
+    the fallback alone (the caller has tried Newton from x0)."""
     with np.errstate(all="ignore"):
         if newton:
             x = accept(num, newton_polish(num, np.clip(x0, num.lo, num.hi), 25, clip=True))
             if x is not None or not fallback:
                 return x
-        from scipy.optimize import least_squares
-
-        lo, hi = num.lo, num.hi
-        wide = np.where(hi > lo, hi, lo + 1e-12)  # least_squares needs lo < hi
-        try:
-            sol = least_squares(num.F, np.clip(x0, lo, wide), jac=num.J, bounds=(lo, wide),
-                                method="trf", x_scale="jac", max_nfev=25, tr_solver=tr_solver)
-        except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+        x = descend(num, x0)
+        if not np.all(np.isfinite(x)) or num.residual(x) > 1e-3:
             return None
-        if not np.all(np.isfinite(sol.fun)) or np.max(np.abs(sol.fun), initial=0.0) > 1e-3:
-            return None
-        return accept(num, newton_polish(num, sol.x))
-
+        return accept(num, newton_polish(num, x))
 
 
 def phi_indices(system: System) -> tuple[list[int], list[str]]:
@@ -623,8 +681,8 @@ def assembled_configurations(system: System, count: int = 5, tries: int = 400,
     """Up to count assembled configurations (points of Φ = 0 in the ranges, q only) from
     random starts; (Φ as a NumericSystem, the points). Deterministic: a fixed seed.
 
-    SciPy's least_squares where Newton fails only for the first 50 starts: a mechanism
-    that does not assemble costs about a second, not ten. Configurations strictly inside
+    The Levenberg-Marquardt fallback where Newton fails only for the first 50 starts: a
+    mechanism that does not assemble costs little. Configurations strictly inside
     the ranges come first: one with a variable at a bound (a joint at its limit, t = 0) is
     not generic, and dΦ_z loses a rank there legitimately.
 

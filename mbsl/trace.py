@@ -5,8 +5,8 @@ Pure functions over a :class:`~mbsl.numeric.NumericSystem`:
 1. **seeds**: random points of the ranges, projected onto the solution set by
    a bounded Gauss-Newton (minimum-norm Newton steps, each iterate clipped to
    the ranges; about 2 ms), and, while fewer than 10 seeds have converged,
-   by scipy's bounded ``least_squares`` (trust-region reflective, about 10 times
-   slower, more robust) where that fails; a seed is kept when its residual is
+   by a bounded Levenberg-Marquardt (numeric.descend, a few ms, more robust)
+   where that fails; a seed is kept when its residual is
    below ``RESIDUAL`` (1e-10) and it lies in every range;
 2. **dimension**: the observed dimension at a seed is n - rank J (numerical
    rank) where that is 0 or 1; where it is larger it only bounds the dimension
@@ -986,11 +986,7 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     later: list[np.ndarray] = []  # the two-stage seeds
     reached = 0  # random points from which some way reached the set
     plain = [0, 0]  # projections of the random point itself: tries, successes
-    squares = [0, 0]  # of which by least_squares
-
-    # least_squares' subproblems: by SVD for a small system (0.1 ms at 25 variables, and
-    # fewer iterations), by LSMR for a large one (2 ms less per iteration at 109x110)
-    solver = "lsmr"
+    squares = [0, 0]  # of which by Levenberg-Marquardt (numeric.project's fallback)
 
     def pays(record) -> bool:
         return record[0] < 40 or record[1] * 20 >= record[0]
@@ -1023,7 +1019,7 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     for i in range(n_seeds):
         x0 = starts[i].copy()
         # Two ways from each random point. The projection of the point itself, as before
-        # the two-stage seed (Newton, and least_squares while fewer than 10 of its seeds
+        # the two-stage seed (Newton, and Levenberg-Marquardt while fewer than 10 of its seeds
         # have converged), its curves traced at once; where it fails, the two-stage seed
         # (on the examples and robots it reaches the set 1.1 to 12 times as often, for
         # less time), kept for after the last random point, so that the
@@ -1031,14 +1027,15 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
         # dependent: on the planar Stewart the seeds taken in one stream missed a
         # curve). Each way while it pays: after 40 tries, at least 1 in 20 reaching the
         # set (on the Panda's section Newton from the point never does, at 56 ms a try,
-        # and least_squares once in 60, at 0.4 s).
+        # and scipy's least_squares, which the Levenberg-Marquardt replaced, once in 60,
+        # at 0.4 s).
         before = len(converged)
         if pays(plain):
             lsq = plain[1] + squares[1] < 10 and pays(squares)
             y = newton_from(i)
             plain[0] += 1
             if y is None and lsq:
-                y = project(num, x0, fallback=True, tr_solver=solver, newton=False)
+                y = project(num, x0, fallback=True, newton=False)
                 squares[0] += 1
                 squares[1] += y is not None
             elif y is not None:
