@@ -143,9 +143,10 @@ class _Polynomials:
         for col in self.columns[1:]:
             mons = mons * ext[:, col]
         terms = mons[:, self.all_mon] * self.all_coef
-        out = np.zeros((len(X), self.groups))
-        for k in range(len(X)):  # bincount is one-dimensional; the rows are few
-            out[k] = np.bincount(self.all_group, terms[k], minlength=self.groups)
+        k = len(X)  # one bincount for all rows: each row's groups shifted by its own offset
+        groups = (self.all_group + self.groups * np.arange(k)[:, None]).ravel()
+        out = np.bincount(groups, terms.ravel(), minlength=k * self.groups)
+        out = out.reshape(k, self.groups)
         return out[:, :self.m], out[:, self.m:]
 
 
@@ -442,13 +443,57 @@ def lapack():
 
 
 def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """np.linalg.solve for one square system by LAPACK's dgesv directly (the same routine,
-    without numpy's gufunc set-up: 13 against 30 microseconds at 25x25; a walk solves
-    several per step). LinAlgError where a is exactly singular, as numpy."""
+    """np.linalg.solve for one square system; for one of more than LARGE rows by LAPACK's
+    dgesv directly (the same routine, without numpy's gufunc set-up, and single-threaded:
+    numpy's threaded solve took up to 3 ms at 114 x 114 on the loaded 2-core machine,
+    dgesv 0.07 ms). A smaller system keeps numpy's (9 against 4.5 microseconds at 25 x 25:
+    0.05 s on the 3R arm's trace, where importing scipy.linalg would cost 0.15 s).
+    LinAlgError where a is exactly singular, as numpy."""
+    if len(a) <= LARGE:
+        return np.linalg.solve(a, b)
     _, _, x, info = lapack().dgesv(a, b)
     if info != 0:
         raise np.linalg.LinAlgError("singular matrix")
     return x
+
+
+def solve_sign(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+    """a⁻¹ b and the sign of det a; LinAlgError where a is exactly singular. One LU
+    factorization (LAPACK's getrf, getrs) for more than LARGE rows; below, numpy's solve
+    and slogdet, two factorizations of a small matrix (4,400 tangents on the 3R arm:
+    0.04 s more) rather than scipy.linalg's import (0.15 s), as solve."""
+    if len(a) <= LARGE:
+        return np.linalg.solve(a, b), float(np.linalg.slogdet(a)[0])
+    lu, piv, info = lapack().dgetrf(a)
+    if info != 0:
+        raise np.linalg.LinAlgError("singular matrix")
+    return lapack().dgetrs(lu, piv, b)[0], lu_sign(lu, piv)
+
+
+_RANGES: dict = {}
+
+
+def lu_sign(lu: np.ndarray, piv: np.ndarray) -> float:
+    """The sign of the determinant of the matrix LAPACK's getrf factored into lu, piv."""
+    n = len(piv)
+    if n not in _RANGES:
+        _RANGES[n] = np.arange(n)
+    odd = np.count_nonzero(np.diagonal(lu) < 0) + np.count_nonzero(piv != _RANGES[n])
+    return -1.0 if odd % 2 else 1.0
+
+
+def square_step(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The solution of a x = b: by LU (solve) where a is square and x comes out finite, the
+    least-squares one (lstsq, ten times the time at 25 x 25) where a is not square or is
+    singular. The corrector's Newton step on F = 0 and its hyperplane."""
+    if a.shape[0] == a.shape[1]:
+        try:
+            x = solve(a, b)
+        except np.linalg.LinAlgError:
+            x = None
+        if x is not None and np.all(np.isfinite(x)):
+            return x
+    return np.linalg.lstsq(a, b, rcond=None)[0]
 
 
 def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:

@@ -73,9 +73,10 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from .nearby import SortedPoints, connected, pairs_within
 from .numeric import (INSIDE, LARGE, RESIDUAL, NumericSystem, accept, lapack, min_norm_step,
-                      newton_polish, newton_polish_many, numeric_rank, project, project_many,
-                      solve)
+                      lu_sign, newton_polish, newton_polish_many, numeric_rank, project,
+                      project_many, solve_sign, square_step)
 
 DUPLICATE = 1e-6  # distinct isolated points are farther apart than this
 
@@ -291,21 +292,14 @@ def tangent(J: np.ndarray, previous: Optional[np.ndarray]) -> np.ndarray:
 _UNITS: dict = {}
 
 
-def _unit_and_range(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """e_n (read only) and arange(n), made once per size."""
+def _unit(n: int) -> np.ndarray:
+    """e_n (read only), made once per size."""
     if n not in _UNITS:
         e = np.zeros(n)
         e[-1] = 1.0
         e.setflags(write=False)
-        _UNITS[n] = (e, np.arange(n))
+        _UNITS[n] = e
     return _UNITS[n]
-
-
-def _lu_sign(lu: np.ndarray, piv: np.ndarray) -> float:
-    """The sign of the determinant of the matrix LAPACK's getrf factored into lu, piv."""
-    odd = np.count_nonzero(np.diagonal(lu) < 0) + np.count_nonzero(
-        piv != _unit_and_range(len(piv))[1])
-    return -1.0 if odd % 2 else 1.0
 
 
 def _tangent_sign(J: np.ndarray, previous: Optional[np.ndarray]) -> tuple[np.ndarray, float]:
@@ -315,14 +309,14 @@ def _tangent_sign(J: np.ndarray, previous: Optional[np.ndarray]) -> tuple[np.nda
     row times 1 / (previous · c), and det [J; w] = w · c)."""
     n = J.shape[1]
     if previous is not None and J.shape[0] == n - 1:
-        A = np.vstack([J, previous])
-        lu, piv, info = lapack().dgetrf(A)
-        if info == 0:
-            e, _ = _unit_and_range(n)
-            v = lapack().dgetrs(lu, piv, e)[0]
+        try:
+            v, sign = solve_sign(np.vstack([J, previous]), _unit(n))
+        except np.linalg.LinAlgError:
+            v = None
+        if v is not None:
             size = math.sqrt(v @ v)
             if size < 1e6:  # (False for nan)
-                return v / size, _lu_sign(lu, piv)
+                return v / size, sign
     _, s, vt = np.linalg.svd(J, full_matrices=True)
     sv = np.zeros(n)
     sv[:len(s)] = s
@@ -348,7 +342,7 @@ def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 
     With jacobian, (y, J(y)), J evaluated with F at the last iterate (the walk's tangent
     needs it), or None."""
     y0 = y.copy()
-    m, n = num.m, num.n
+    m = num.m
     rhs = np.empty(m + 1)
     for _ in range(iterations):
         f, A = num.FJ(y, extra=1)  # A = [J(y); t]
@@ -359,13 +353,7 @@ def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 
         rhs[:m] = f
         rhs[m] = g
         np.negative(rhs, out=rhs)
-        try:
-            dy = solve(A, rhs) if m + 1 == n else None
-        except np.linalg.LinAlgError:
-            dy = None
-        if dy is None or not np.isfinite(dy).all():
-            dy = np.linalg.lstsq(A, rhs, rcond=None)[0]
-        y = y + dy
+        y = y + square_step(A, rhs)
         if not np.isfinite(y).all():
             return None
     f, J = num.FJ(y)
@@ -394,7 +382,7 @@ class _Frozen:
             self.lu = None
             return False
         self.lu = (lu, piv)
-        self.sign = _lu_sign(lu, piv)
+        self.sign = lu_sign(lu, piv)
         return True
 
     def solve(self, b: np.ndarray) -> np.ndarray:
@@ -506,21 +494,20 @@ class _Traced:
     def add(self, points: np.ndarray) -> None:
         """The recent chunks have a tree of their own, merged into the first one once they
         hold a quarter as many points: each curve added rebuilt the tree of all the points
-        (82 trees of up to 19,000 points on the 6-UPS, 5 % of its trace)."""
-        from scipy.spatial import cKDTree
+        (82 trees of up to 19,000 points on the 6-UPS, 5 % of its trace). The trees are
+        nearby.SortedPoints (no scipy.spatial to import)."""
         self.chunks.append(points)
         recent = self.chunks[self.in_tree:]
         if 4 * sum(len(c) for c in recent) >= self.size:
-            self.tree = cKDTree(np.vstack(self.chunks))
+            self.tree = SortedPoints(np.vstack(self.chunks))
             self.in_tree = len(self.chunks)
-            self.size = len(self.tree.data)
+            self.size = len(self.tree)
             self.recent = None
         else:
-            self.recent = cKDTree(np.vstack(recent))
+            self.recent = SortedPoints(np.vstack(recent))
 
     def near(self, x: np.ndarray, r: float) -> bool:
-        return any(tree is not None and bool(tree.query_ball_point(x, r, p=2.0,
-                                                                   return_length=True))
+        return any(tree is not None and tree.any_within(x, r)
                    for tree in (self.tree, self.recent))
 
 
@@ -633,8 +620,9 @@ def land_on_bound(num: NumericSystem, x: np.ndarray, t: np.ndarray,
         if np.max(np.abs(g)) < 1e-13:
             break
         A = np.vstack([num.J(y), np.eye(num.n)[k]])
-        dy = np.linalg.lstsq(A, -g, rcond=None)[0]
-        y = y + dy
+        # (least squares, not LU: at a degenerate crossing of the bound A is singular,
+        # and LU's step there overflows)
+        y = y + np.linalg.lstsq(A, -g, rcond=None)[0]
         if not np.all(np.isfinite(y)):
             return None
     y[k] = bound
@@ -810,24 +798,21 @@ def cover_surface(num: NumericSystem, x0: np.ndarray, h: float, covered: _Traced
     every point kept (and from those of covered: the surfaces already covered).
     Breadth first, deterministic. (points, complete): complete is False where the limit
     stopped it."""
-    from scipy.spatial import cKDTree
-
     kept = np.zeros((max(limit, 1), num.n))
     kept[0] = x0
     count = 1
     frontier = [x0]
     head = 0
     angles = np.linspace(0.0, 2 * np.pi, 7)[:-1]
-    tree, in_tree = None, 0  # the points kept, but for the last few, in a k-d tree
+    tree, in_tree = None, 0  # the points kept, but for the last few, sorted (SortedPoints)
 
     def crowded(y, r) -> bool:
         nonlocal tree, in_tree
         if count - in_tree > 64:
-            tree, in_tree = cKDTree(kept[:count]), count
+            tree, in_tree = SortedPoints(kept[:count]), count
         recent = kept[in_tree:count] - y
         return bool(len(recent) and np.min(np.einsum("ij,ij->i", recent, recent)) < r * r) \
-            or (tree is not None and bool(tree.query_ball_point(y, r, return_length=True))) \
-            or covered.near(y, r)
+            or (tree is not None and tree.any_within(y, r)) or covered.near(y, r)
 
     with np.errstate(all="ignore"):
         while head < len(frontier) and count < limit:
@@ -889,9 +874,6 @@ def components(num: NumericSystem, pieces: list, radius: float,
     appearance."""
     if not pieces:
         return []
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     q = [k for k in range(num.n) if k not in set(num.multipliers)] or list(range(num.n))
     points = np.vstack([p[:, q] for p in pieces])
     owner = np.concatenate([np.full(len(p), i) for i, p in enumerate(pieces)])
@@ -905,34 +887,13 @@ def components(num: NumericSystem, pieces: list, radius: float,
             near = np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1) <= radius
             keep &= near | (dims[a] == 2)
         a, b = a[keep], b[keep]
-    k = len(pieces)
-    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(k, k))
-    _, raw = connected_components(graph, directed=False)
-    order: dict[int, int] = {}
-    return [order.setdefault(int(r), len(order)) for r in raw]
-
-
-PROJECTED = 16  # coordinates of the k-d tree that finds candidate pairs (_pairs_within)
+    return connected(len(pieces), a, b)
 
 
 def _pairs_within(points: np.ndarray, owner: np.ndarray, radius: float) -> np.ndarray:
     """The pairs (i, j) of points of different owners at distance at most radius, as an
-    array of shape (k, 2). Where the points have more than PROJECTED coordinates, the
-    candidates are the pairs that close in the PROJECTED coordinates of widest spread (a
-    k-d tree is little better than all pairs in many dimensions: on the 6-UPS, 96 of them,
-    1.0 s for its 18,859 points, against 0.3 s so), each checked in all of them; the whole
-    tree where the candidates are too many."""
-    from scipy.spatial import cKDTree
-    if points.shape[1] > PROJECTED:
-        keep = np.argsort(-np.ptp(points, axis=0), kind="stable")[:PROJECTED]
-        pairs = cKDTree(points[:, keep]).query_pairs(radius, output_type="ndarray")
-        pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
-        if len(pairs) <= 50 * len(points):
-            pairs = pairs[owner[pairs[:, 0]] != owner[pairs[:, 1]]]
-            d = points[pairs[:, 0]] - points[pairs[:, 1]]
-            return pairs[np.einsum("ij,ij->i", d, d) <= radius * radius]
-    pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
-    pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+    array of shape (k, 2) (nearby.pairs_within)."""
+    pairs = pairs_within(points, radius)
     return pairs[owner[pairs[:, 0]] != owner[pairs[:, 1]]]
 
 
