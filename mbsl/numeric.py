@@ -491,7 +491,7 @@ def square_step(a: np.ndarray, b: np.ndarray) -> np.ndarray:
             x = solve(a, b)
         except np.linalg.LinAlgError:
             x = None
-        if x is not None and np.all(np.isfinite(x)):
+        if x is not None and np.isfinite(x).all():
             return x
     return np.linalg.lstsq(a, b, rcond=None)[0]
 

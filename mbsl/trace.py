@@ -17,7 +17,9 @@ Pure functions over a :class:`~mbsl.numeric.NumericSystem`:
    curve, a predictor-corrector walk in both directions: the tangent spans
    the null space of J (oriented along the previous one, which carries the
    walk straight through crossings), the corrector is Newton on the system
-   augmented by the hyperplane orthogonal to the tangent. The step ``h`` is
+   augmented by the hyperplane orthogonal to the tangent, from a second-order
+   prediction (the tangent's change over the last step as the curvature: most
+   steps then converge in one Newton step fewer). The step ``h`` is
    arc length in the space of all variables, so consecutive points are at
    most ``h`` apart in every projection. A walk stops when it leaves the
    ranges (after halving its last step down to h/64 towards the boundary),
@@ -346,13 +348,12 @@ def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 
     rhs = np.empty(m + 1)
     for _ in range(iterations):
         f, A = num.FJ(y, extra=1)  # A = [J(y); t]
-        g = t @ (y - y0)
-        if (not m or abs(f).max() < 1e-12) and abs(g) < 1e-12:
+        g = float(t @ (y - y0))
+        if (not m or max(f.max(), -f.min()) < 1e-12) and abs(g) < 1e-12:
             return (y, A[:m]) if jacobian else y
         A[m] = t
-        rhs[:m] = f
-        rhs[m] = g
-        np.negative(rhs, out=rhs)
+        np.negative(f, out=rhs[:m])
+        rhs[m] = -g
         y = y + square_step(A, rhs)
         if not np.isfinite(y).all():
             return None
@@ -507,8 +508,8 @@ class _Traced:
             self.recent = SortedPoints(np.vstack(recent))
 
     def near(self, x: np.ndarray, r: float) -> bool:
-        return any(tree is not None and tree.any_within(x, r)
-                   for tree in (self.tree, self.recent))
+        return (self.tree is not None and self.tree.any_within(x, r)) or \
+            (self.recent is not None and self.recent.any_within(x, r))
 
 
 def _orientation(J: np.ndarray, t: np.ndarray) -> float:
@@ -533,12 +534,14 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
     hits = 0
     sign = _orientation(num.J(x0), t0)
     frozen = _Frozen() if num.n > LARGE else None
+    bend = np.zeros(num.n)  # dt/ds from the last step: the predictor's second-order term
     for _ in range(max_steps):
         y = Jy = None
+        predicted = x + step * t + (0.5 * step * step) * bend
         if frozen is not None:
-            y = _chord(num, x + step * t, t, frozen)
+            y = _chord(num, predicted, t, frozen)
         if y is None:
-            corrected = correct(num, x + step * t, t, jacobian=True)
+            corrected = correct(num, predicted, t, jacobian=True)
             y, Jy = corrected if corrected is not None else (None, None)
             if frozen is not None:
                 frozen.lu = None
@@ -592,6 +595,7 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
             if new_sign * sign < 0:
                 crossings.append((x, t))
             sign = new_sign or sign
+        bend = (t_new - t) / chord
         x, t = y, t_new
         step = min(top, 2 * step)
     return out, "step limit"
