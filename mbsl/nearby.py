@@ -3,11 +3,12 @@
 trace asks two questions of its points: is any of them within r of x (every step of a
 walk: "running along a curve already traced"), and which pairs are within r of each
 other (the components). scipy's k-d tree answered both; importing it (scipy.spatial,
-which imports scipy.linalg and scipy.sparse) cost 0.24 s of the 3R arm's 1.9 s. Here
-the points are sorted by the coordinate of widest spread: the points within r of x have
-that coordinate within r of x's, a window found by bisection, and only the window is
-measured. On traced curves (points h apart along them, a few hundred in a window of
-4,500 on the 3R arm) a query costs about what the k-d tree's did.
+which imports scipy.linalg and scipy.sparse) cost 0.24 s of the 3R arm's 1.9 s. For
+the first, the points are sorted by the coordinate of widest spread: the points within
+r of x have that coordinate within r of x's, a window found by bisection, and only the
+window is measured (on the 3R arm 35 points of 4,500 on average; a query costs about
+what the k-d tree's did). For the second, cells in the plane of the points' two
+principal axes (pairs_within).
 """
 
 from __future__ import annotations
@@ -51,38 +52,60 @@ class SortedPoints:
 
 def pairs_within(points: np.ndarray, radius: float) -> np.ndarray:
     """The pairs (i, j), i < j, of rows of points at Euclidean distance at most radius, as
-    an array of shape (k, 2), sorted: by a sweep along the widest coordinate (each point
-    against the next ones whose coordinate is within radius of its own), the candidates
-    measured PAIRS_CHUNK at a time."""
+    an array of shape (k, 2), sorted. The points are put in square cells of side radius
+    in the plane of their two principal axes (a projection on orthonormal directions: a
+    pair within radius there is within radius in the plane); a pair within radius is in
+    one cell or in two neighbouring ones, so each point is measured against the later
+    points of its cell and all points of four of its eight neighbours (the other four
+    see it), PAIRS_CHUNK candidates at a time. (Over the two widest coordinates instead
+    the 6-UPS's 6,800 points made 17 times as many candidates, 1.9 s: its 64 copies of a
+    curve differ in many coordinates, each by a little.)"""
     points = np.asarray(points, dtype=float)
     n = len(points)
     if n < 2:
         return np.zeros((0, 2), dtype=int)
-    axis = int(np.argmax(np.ptp(points, axis=0)))
-    order = np.argsort(points[:, axis], kind="stable")
-    keys = points[order, axis]
-    sorted_points = points[order]
-    ends = np.searchsorted(keys, keys + _widened(radius), side="right")
-    counts = ends - np.arange(n) - 1  # candidates after each point
+    w = _widened(radius)
+    centred = points - points.mean(axis=0)
+    axes = np.linalg.eigh(centred.T @ centred)[1][:, ::-1][:, :2]
+    plane = centred @ axes
+    if plane.shape[1] == 1:
+        plane = np.column_stack([plane, np.zeros(n)])
+    cells = np.floor((plane - plane.min(axis=0)) / w).astype(np.int64)
+    width = int(cells[:, 1].max()) + 3  # column + 1 + offset in [0, width): no wrapping
+    keys = cells[:, 0] * width + cells[:, 1] + 1
+    order = np.argsort(keys, kind="stable")
+    keys = keys[order]
+    ordered = points[order]
     found = []
-    start = 0
-    while start < n:
-        stop = start + 1
-        total = counts[start]
-        while stop < n and total + counts[stop] <= PAIRS_CHUNK:
-            total += counts[stop]
-            stop += 1
-        firsts = np.repeat(np.arange(start, stop), counts[start:stop])
-        offsets = np.arange(len(firsts)) - np.repeat(np.cumsum(counts[start:stop])
-                                                     - counts[start:stop], counts[start:stop])
-        seconds = firsts + 1 + offsets
-        d = sorted_points[firsts] - sorted_points[seconds]
-        near = np.einsum("ij,ij->i", d, d) <= radius * radius
-        found.append(np.column_stack([order[firsts[near]], order[seconds[near]]]))
-        start = stop
-    pairs = np.vstack(found)
+    here = np.arange(n)
+    for da, db in ((0, 0), (0, 1), (1, -1), (1, 0), (1, 1)):
+        other = keys + da * width + db
+        starts = here + 1 if (da, db) == (0, 0) else np.searchsorted(keys, other, "left")
+        ends = np.searchsorted(keys, other, "right")
+        found.extend(_measured(ordered, starts, np.maximum(ends - starts, 0), radius))
+    pairs = order[np.vstack(found)] if found else np.zeros((0, 2), dtype=int)
     pairs.sort(axis=1)
     return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+def _measured(points: np.ndarray, starts: np.ndarray, counts: np.ndarray, r: float):
+    """The pairs (i, j) with j in starts[i] .. starts[i] + counts[i] - 1 and points i, j
+    within r (squared distance), PAIRS_CHUNK candidates at a time: arrays of shape
+    (k, 2)."""
+    total = np.cumsum(counts)
+    begin = 0
+    while begin < len(counts):
+        base = total[begin - 1] if begin else 0
+        stop = max(int(np.searchsorted(total, base + PAIRS_CHUNK, "right")), begin + 1)
+        c = counts[begin:stop]
+        firsts = np.repeat(np.arange(begin, stop), c)
+        offsets = np.arange(len(firsts)) - np.repeat(np.cumsum(c) - c, c)
+        seconds = starts[firsts] + offsets
+        d = points[firsts] - points[seconds]
+        near = np.einsum("ij,ij->i", d, d) <= r * r
+        if near.any():
+            yield np.column_stack([firsts[near], seconds[near]])
+        begin = stop
 
 
 def connected(count: int, a: np.ndarray, b: np.ndarray) -> list[int]:
