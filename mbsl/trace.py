@@ -620,10 +620,11 @@ def land_on_bound(num: NumericSystem, x: np.ndarray, t: np.ndarray,
     bound = num.lo[k] if to_lo[k] <= to_hi[k] else num.hi[k]
     y = x + reach[k] * t
     for _ in range(10):
-        g = np.append(num.F(y), y[k] - bound)
+        f, A = num.FJ(y, extra=1)  # A = [J(y); e_k], F and J from one evaluation
+        g = np.append(f, y[k] - bound)
         if np.max(np.abs(g)) < 1e-13:
             break
-        A = np.vstack([num.J(y), np.eye(num.n)[k]])
+        A[num.m, k] = 1.0
         # (least squares, not LU: at a degenerate crossing of the bound A is singular,
         # and LU's step there overflows)
         y = y + np.linalg.lstsq(A, -g, rcond=None)[0]

@@ -28,6 +28,11 @@ from .. import syntax as S
 from ..algebra import is_zero_value, real_value
 from ..errors import MbslError, Note, Span, warning
 
+#: A spatial body's frame axes u, v, w in world coordinates as quantities: a unit vector
+#: each (a 5-DOF arm's tool axis, a point of the sphere S^2 with 2 freedoms); here, not
+#: in spatial.py, so that the names are known without importing the spatial lowering
+DIRECTIONS = ("x_axis", "y_axis", "z_axis")
+
 GROUND = "ground"
 
 #: Joint kinds and whether they carry a variable: an angle, a distance, or none.

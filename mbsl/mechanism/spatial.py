@@ -44,12 +44,10 @@ from ..algebra import expand
 from ..errors import MbslError, Note
 from ..ir import Angle, Origin, Variable
 from .lowering import ONE, ZERO, Interval, Lowering, Quantity, cross, dot, exact_coords
-from .model import Joint, Model, spanning_tree, unit_vector
+from .model import DIRECTIONS, Joint, Model, spanning_tree, unit_vector
 
 FRAME = ("u", "v", "w")
-#: A spatial body's frame axes u, v, w in world coordinates as quantities: a unit vector
-#: each (a 5-DOF arm's tool axis, a point of the sphere S^2 with 2 freedoms)
-DIRECTIONS = ("x_axis", "y_axis", "z_axis")
+# DIRECTIONS (model.py): the frame axes u, v, w as quantities
 
 
 def rotation(axis, c, s):

@@ -23,7 +23,7 @@ from ..algebra import (MAX_MAGNITUDE, is_integer_value, is_zero_value, number_te
                        real_value)
 from ..errors import Diagnostic, MbslError, Note, Span, warning
 from ..ir import Angle, Constant, Equation, Limit, Origin, System, Variable, file_stem
-from ..mechanism import DIRECTIONS, GEOMETRIES, GROUND, Mechanism, ModelBuilder, Names
+from ..mechanism import DIRECTIONS, GROUND, Mechanism, ModelBuilder, Names, geometry_lowering
 from ..mechanism.model import unit_vector
 
 BUILTIN_CONSTANTS = {"pi": sympy.pi, "deg": sympy.pi / 180}
@@ -355,7 +355,7 @@ class _Lowerer:
                              getattr(st, "target", None)):
                     if side is not None and not isinstance(side, S.Rotation):
                         mentioned |= {n.name.split(".")[0] for n in _names(side)}
-        low = GEOMETRIES[model.geometry](model, required, bounds, limits, self.const_values,
+        low = geometry_lowering(model.geometry)(model, required, bounds, limits, self.const_values,
                                          self.file, soft, frozenset(roles),
                                          frozenset(mentioned)).run()
         self.lowering = low
