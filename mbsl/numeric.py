@@ -482,16 +482,19 @@ def lu_sign(lu: np.ndarray, piv: np.ndarray) -> float:
     return -1.0 if odd % 2 else 1.0
 
 
-def square_step(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The solution of a x = b: by LU (solve) where a is square and x comes out finite, the
-    least-squares one (lstsq, ten times the time at 25 x 25) where a is not square or is
-    singular. The corrector's Newton step on F = 0 and its hyperplane."""
+def square_step(a: np.ndarray, b: np.ndarray, limit: float = np.inf) -> np.ndarray:
+    """The solution of a x = b: by LU (solve) where a is square and x comes out finite
+    and within limit (max norm), the least-squares one (lstsq, ten times the time at
+    25 x 25) where a is not square or is singular, or numerically so (LU's step beyond
+    limit: at a degenerate point, where lstsq cuts the tiny singular values). A Newton
+    step on as many equations as variables (the corrector's F = 0 and its hyperplane,
+    land_on_bound's F = 0 and the bound)."""
     if a.shape[0] == a.shape[1]:
         try:
             x = solve(a, b)
         except np.linalg.LinAlgError:
             x = None
-        if x is not None and np.isfinite(x).all():
+        if x is not None and np.isfinite(x).all() and not np.abs(x).max() > limit:
             return x
     return np.linalg.lstsq(a, b, rcond=None)[0]
 

@@ -625,9 +625,9 @@ def land_on_bound(num: NumericSystem, x: np.ndarray, t: np.ndarray,
         if np.max(np.abs(g)) < 1e-13:
             break
         A[num.m, k] = 1.0
-        # (least squares, not LU: at a degenerate crossing of the bound A is singular,
-        # and LU's step there overflows)
-        y = y + np.linalg.lstsq(A, -g, rcond=None)[0]
+        # (a step longer than h is no step to a point within h/16: A is singular there, a
+        # degenerate crossing of the bound, and least squares takes the step)
+        y = y + square_step(A, -g, limit=h)
         if not np.all(np.isfinite(y)):
             return None
     y[k] = bound
