@@ -531,6 +531,7 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
     x, t = x0, t0
     top = 0.98 * h  # the chord is a little longer than the predictor step
     step = top
+    closing = (0.75 * h) ** 2  # back within 0.75 h of the start: closed
     hits = 0
     sign = _orientation(num.J(x0), t0)
     frozen = _Frozen() if num.n > LARGE else None
@@ -582,7 +583,8 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
                 ends.append((x, t))
             return out, "left the ranges"
         out.append(y)
-        if len(own) + len(out) > 3 and np.linalg.norm(y - own[0]) < 0.75 * h:
+        back = y - own[0]
+        if len(own) + len(out) > 3 and back @ back < closing:
             out.append(own[0].copy())
             return out, "closed"
         if traced.near(y, 0.5 * h):
