@@ -15,8 +15,8 @@ itself does not pay for numpy and scipy at start-up.
     num.J(x)      # dense Jacobian, shape (m, n)
     project(num, x0)   # the point of the solution set reached from x0, or None
 
-The projection (bounded Gauss-Newton, a bounded Levenberg-Marquardt as fallback) lives here, not in
-trace, because both trace's seeds and assembled_configurations use it.
+The projection (bounded Gauss-Newton, a bounded Levenberg-Marquardt as fallback) lives
+here, not in trace, because both trace's seeds and assembled_configurations use it.
 """
 
 from __future__ import annotations

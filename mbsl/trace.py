@@ -987,8 +987,8 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     for i in range(n_seeds):
         x0 = starts[i].copy()
         # Two ways from each random point. The projection of the point itself, as before
-        # the two-stage seed (Newton, and Levenberg-Marquardt while fewer than 10 of its seeds
-        # have converged), its curves traced at once; where it fails, the two-stage seed
+        # the two-stage seed (Newton, and Levenberg-Marquardt while fewer than 10 of its
+        # seeds have converged), its curves traced at once; where it fails, the two-stage seed
         # (on the examples and robots it reaches the set 1.1 to 12 times as often, for
         # less time), kept for after the last random point, so that the
         # curves traced are at least those the first way finds (tracing is order-

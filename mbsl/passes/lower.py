@@ -355,9 +355,9 @@ class _Lowerer:
                              getattr(st, "target", None)):
                     if side is not None and not isinstance(side, S.Rotation):
                         mentioned |= {n.name.split(".")[0] for n in _names(side)}
-        low = geometry_lowering(model.geometry)(model, required, bounds, limits, self.const_values,
-                                         self.file, soft, frozenset(roles),
-                                         frozenset(mentioned)).run()
+        lowering_class = geometry_lowering(model.geometry)
+        low = lowering_class(model, required, bounds, limits, self.const_values, self.file,
+                             soft, frozenset(roles), frozenset(mentioned)).run()
         self.lowering = low
         # the angles in the order of their variables, so the circles follow the variables
         # (as in a file of equations, where both follow the declarations)
