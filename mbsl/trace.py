@@ -5,8 +5,8 @@ Pure functions over a :class:`~mbsl.numeric.NumericSystem`:
 1. **seeds**: random points of the ranges, projected onto the solution set by
    a bounded Gauss-Newton (minimum-norm Newton steps, each iterate clipped to
    the ranges; about 2 ms), and, while fewer than 10 seeds have converged,
-   by scipy's bounded ``least_squares`` (trust-region reflective, about 10 times
-   slower, more robust) where that fails; a seed is kept when its residual is
+   by a bounded Levenberg-Marquardt (numeric.descend, a few ms, more robust)
+   where that fails; a seed is kept when its residual is
    below ``RESIDUAL`` (1e-10) and it lies in every range;
 2. **dimension**: the observed dimension at a seed is n - rank J (numerical
    rank) where that is 0 or 1; where it is larger it only bounds the dimension
@@ -17,7 +17,9 @@ Pure functions over a :class:`~mbsl.numeric.NumericSystem`:
    curve, a predictor-corrector walk in both directions: the tangent spans
    the null space of J (oriented along the previous one, which carries the
    walk straight through crossings), the corrector is Newton on the system
-   augmented by the hyperplane orthogonal to the tangent. The step ``h`` is
+   augmented by the hyperplane orthogonal to the tangent, from a second-order
+   prediction (the tangent's change over the last step as the curvature: most
+   steps then converge in one Newton step fewer). The step ``h`` is
    arc length in the space of all variables, so consecutive points are at
    most ``h`` apart in every projection. A walk stops when it leaves the
    ranges (after halving its last step down to h/64 towards the boundary),
@@ -73,9 +75,10 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from .nearby import SortedPoints, connected, pairs_within
 from .numeric import (INSIDE, LARGE, RESIDUAL, NumericSystem, accept, lapack, min_norm_step,
-                      newton_polish, newton_polish_many, numeric_rank, project, project_many,
-                      solve)
+                      lu_sign, newton_polish, newton_polish_many, numeric_rank, project,
+                      project_many, solve_sign, square_step)
 
 DUPLICATE = 1e-6  # distinct isolated points are farther apart than this
 
@@ -291,21 +294,14 @@ def tangent(J: np.ndarray, previous: Optional[np.ndarray]) -> np.ndarray:
 _UNITS: dict = {}
 
 
-def _unit_and_range(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """e_n (read only) and arange(n), made once per size."""
+def _unit(n: int) -> np.ndarray:
+    """e_n (read only), made once per size."""
     if n not in _UNITS:
         e = np.zeros(n)
         e[-1] = 1.0
         e.setflags(write=False)
-        _UNITS[n] = (e, np.arange(n))
+        _UNITS[n] = e
     return _UNITS[n]
-
-
-def _lu_sign(lu: np.ndarray, piv: np.ndarray) -> float:
-    """The sign of the determinant of the matrix LAPACK's getrf factored into lu, piv."""
-    odd = np.count_nonzero(np.diagonal(lu) < 0) + np.count_nonzero(
-        piv != _unit_and_range(len(piv))[1])
-    return -1.0 if odd % 2 else 1.0
 
 
 def _tangent_sign(J: np.ndarray, previous: Optional[np.ndarray]) -> tuple[np.ndarray, float]:
@@ -315,14 +311,14 @@ def _tangent_sign(J: np.ndarray, previous: Optional[np.ndarray]) -> tuple[np.nda
     row times 1 / (previous · c), and det [J; w] = w · c)."""
     n = J.shape[1]
     if previous is not None and J.shape[0] == n - 1:
-        A = np.vstack([J, previous])
-        lu, piv, info = lapack().dgetrf(A)
-        if info == 0:
-            e, _ = _unit_and_range(n)
-            v = lapack().dgetrs(lu, piv, e)[0]
+        try:
+            v, sign = solve_sign(np.vstack([J, previous]), _unit(n))
+        except np.linalg.LinAlgError:
+            v = None
+        if v is not None:
             size = math.sqrt(v @ v)
             if size < 1e6:  # (False for nan)
-                return v / size, _lu_sign(lu, piv)
+                return v / size, sign
     _, s, vt = np.linalg.svd(J, full_matrices=True)
     sv = np.zeros(n)
     sv[:len(s)] = s
@@ -348,24 +344,17 @@ def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 
     With jacobian, (y, J(y)), J evaluated with F at the last iterate (the walk's tangent
     needs it), or None."""
     y0 = y.copy()
-    m, n = num.m, num.n
+    m = num.m
     rhs = np.empty(m + 1)
     for _ in range(iterations):
         f, A = num.FJ(y, extra=1)  # A = [J(y); t]
-        g = t @ (y - y0)
-        if (not m or abs(f).max() < 1e-12) and abs(g) < 1e-12:
+        g = float(t @ (y - y0))
+        if (not m or max(f.max(), -f.min()) < 1e-12) and abs(g) < 1e-12:
             return (y, A[:m]) if jacobian else y
         A[m] = t
-        rhs[:m] = f
-        rhs[m] = g
-        np.negative(rhs, out=rhs)
-        try:
-            dy = solve(A, rhs) if m + 1 == n else None
-        except np.linalg.LinAlgError:
-            dy = None
-        if dy is None or not np.isfinite(dy).all():
-            dy = np.linalg.lstsq(A, rhs, rcond=None)[0]
-        y = y + dy
+        np.negative(f, out=rhs[:m])
+        rhs[m] = -g
+        y = y + square_step(A, rhs)
         if not np.isfinite(y).all():
             return None
     f, J = num.FJ(y)
@@ -394,7 +383,7 @@ class _Frozen:
             self.lu = None
             return False
         self.lu = (lu, piv)
-        self.sign = _lu_sign(lu, piv)
+        self.sign = lu_sign(lu, piv)
         return True
 
     def solve(self, b: np.ndarray) -> np.ndarray:
@@ -506,22 +495,21 @@ class _Traced:
     def add(self, points: np.ndarray) -> None:
         """The recent chunks have a tree of their own, merged into the first one once they
         hold a quarter as many points: each curve added rebuilt the tree of all the points
-        (82 trees of up to 19,000 points on the 6-UPS, 5 % of its trace)."""
-        from scipy.spatial import cKDTree
+        (82 trees of up to 19,000 points on the 6-UPS, 5 % of its trace). The trees are
+        nearby.SortedPoints (no scipy.spatial to import)."""
         self.chunks.append(points)
         recent = self.chunks[self.in_tree:]
         if 4 * sum(len(c) for c in recent) >= self.size:
-            self.tree = cKDTree(np.vstack(self.chunks))
+            self.tree = SortedPoints(np.vstack(self.chunks))
             self.in_tree = len(self.chunks)
-            self.size = len(self.tree.data)
+            self.size = len(self.tree)
             self.recent = None
         else:
-            self.recent = cKDTree(np.vstack(recent))
+            self.recent = SortedPoints(np.vstack(recent))
 
     def near(self, x: np.ndarray, r: float) -> bool:
-        return any(tree is not None and bool(tree.query_ball_point(x, r, p=2.0,
-                                                                   return_length=True))
-                   for tree in (self.tree, self.recent))
+        return (self.tree is not None and self.tree.any_within(x, r)) or \
+            (self.recent is not None and self.recent.any_within(x, r))
 
 
 def _orientation(J: np.ndarray, t: np.ndarray) -> float:
@@ -543,15 +531,18 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
     x, t = x0, t0
     top = 0.98 * h  # the chord is a little longer than the predictor step
     step = top
+    closing = (0.75 * h) ** 2  # back within 0.75 h of the start: closed
     hits = 0
     sign = _orientation(num.J(x0), t0)
     frozen = _Frozen() if num.n > LARGE else None
+    bend = np.zeros(num.n)  # dt/ds from the last step: the predictor's second-order term
     for _ in range(max_steps):
         y = Jy = None
+        predicted = x + step * t + (0.5 * step * step) * bend
         if frozen is not None:
-            y = _chord(num, x + step * t, t, frozen)
+            y = _chord(num, predicted, t, frozen)
         if y is None:
-            corrected = correct(num, x + step * t, t, jacobian=True)
+            corrected = correct(num, predicted, t, jacobian=True)
             y, Jy = corrected if corrected is not None else (None, None)
             if frozen is not None:
                 frozen.lu = None
@@ -592,7 +583,8 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
                 ends.append((x, t))
             return out, "left the ranges"
         out.append(y)
-        if len(own) + len(out) > 3 and np.linalg.norm(y - own[0]) < 0.75 * h:
+        back = y - own[0]
+        if len(own) + len(out) > 3 and back @ back < closing:
             out.append(own[0].copy())
             return out, "closed"
         if traced.near(y, 0.5 * h):
@@ -605,6 +597,7 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
             if new_sign * sign < 0:
                 crossings.append((x, t))
             sign = new_sign or sign
+        bend = (t_new - t) / chord
         x, t = y, t_new
         step = min(top, 2 * step)
     return out, "step limit"
@@ -629,12 +622,14 @@ def land_on_bound(num: NumericSystem, x: np.ndarray, t: np.ndarray,
     bound = num.lo[k] if to_lo[k] <= to_hi[k] else num.hi[k]
     y = x + reach[k] * t
     for _ in range(10):
-        g = np.append(num.F(y), y[k] - bound)
+        f, A = num.FJ(y, extra=1)  # A = [J(y); e_k], F and J from one evaluation
+        g = np.append(f, y[k] - bound)
         if np.max(np.abs(g)) < 1e-13:
             break
-        A = np.vstack([num.J(y), np.eye(num.n)[k]])
-        dy = np.linalg.lstsq(A, -g, rcond=None)[0]
-        y = y + dy
+        A[num.m, k] = 1.0
+        # (a step longer than h is no step to a point within h/16: A is singular there, a
+        # degenerate crossing of the bound, and least squares takes the step)
+        y = y + square_step(A, -g, limit=h)
         if not np.all(np.isfinite(y)):
             return None
     y[k] = bound
@@ -810,24 +805,21 @@ def cover_surface(num: NumericSystem, x0: np.ndarray, h: float, covered: _Traced
     every point kept (and from those of covered: the surfaces already covered).
     Breadth first, deterministic. (points, complete): complete is False where the limit
     stopped it."""
-    from scipy.spatial import cKDTree
-
     kept = np.zeros((max(limit, 1), num.n))
     kept[0] = x0
     count = 1
     frontier = [x0]
     head = 0
     angles = np.linspace(0.0, 2 * np.pi, 7)[:-1]
-    tree, in_tree = None, 0  # the points kept, but for the last few, in a k-d tree
+    tree, in_tree = None, 0  # the points kept, but for the last few, sorted (SortedPoints)
 
     def crowded(y, r) -> bool:
         nonlocal tree, in_tree
         if count - in_tree > 64:
-            tree, in_tree = cKDTree(kept[:count]), count
+            tree, in_tree = SortedPoints(kept[:count]), count
         recent = kept[in_tree:count] - y
         return bool(len(recent) and np.min(np.einsum("ij,ij->i", recent, recent)) < r * r) \
-            or (tree is not None and bool(tree.query_ball_point(y, r, return_length=True))) \
-            or covered.near(y, r)
+            or (tree is not None and tree.any_within(y, r)) or covered.near(y, r)
 
     with np.errstate(all="ignore"):
         while head < len(frontier) and count < limit:
@@ -889,9 +881,6 @@ def components(num: NumericSystem, pieces: list, radius: float,
     appearance."""
     if not pieces:
         return []
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     q = [k for k in range(num.n) if k not in set(num.multipliers)] or list(range(num.n))
     points = np.vstack([p[:, q] for p in pieces])
     owner = np.concatenate([np.full(len(p), i) for i, p in enumerate(pieces)])
@@ -905,34 +894,13 @@ def components(num: NumericSystem, pieces: list, radius: float,
             near = np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1) <= radius
             keep &= near | (dims[a] == 2)
         a, b = a[keep], b[keep]
-    k = len(pieces)
-    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(k, k))
-    _, raw = connected_components(graph, directed=False)
-    order: dict[int, int] = {}
-    return [order.setdefault(int(r), len(order)) for r in raw]
-
-
-PROJECTED = 16  # coordinates of the k-d tree that finds candidate pairs (_pairs_within)
+    return connected(len(pieces), a, b)
 
 
 def _pairs_within(points: np.ndarray, owner: np.ndarray, radius: float) -> np.ndarray:
     """The pairs (i, j) of points of different owners at distance at most radius, as an
-    array of shape (k, 2). Where the points have more than PROJECTED coordinates, the
-    candidates are the pairs that close in the PROJECTED coordinates of widest spread (a
-    k-d tree is little better than all pairs in many dimensions: on the 6-UPS, 96 of them,
-    1.0 s for its 18,859 points, against 0.3 s so), each checked in all of them; the whole
-    tree where the candidates are too many."""
-    from scipy.spatial import cKDTree
-    if points.shape[1] > PROJECTED:
-        keep = np.argsort(-np.ptp(points, axis=0), kind="stable")[:PROJECTED]
-        pairs = cKDTree(points[:, keep]).query_pairs(radius, output_type="ndarray")
-        pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
-        if len(pairs) <= 50 * len(points):
-            pairs = pairs[owner[pairs[:, 0]] != owner[pairs[:, 1]]]
-            d = points[pairs[:, 0]] - points[pairs[:, 1]]
-            return pairs[np.einsum("ij,ij->i", d, d) <= radius * radius]
-    pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
-    pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+    array of shape (k, 2) (nearby.pairs_within)."""
+    pairs = pairs_within(points, radius)
     return pairs[owner[pairs[:, 0]] != owner[pairs[:, 1]]]
 
 
@@ -986,11 +954,7 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     later: list[np.ndarray] = []  # the two-stage seeds
     reached = 0  # random points from which some way reached the set
     plain = [0, 0]  # projections of the random point itself: tries, successes
-    squares = [0, 0]  # of which by least_squares
-
-    # least_squares' subproblems: by SVD for a small system (0.1 ms at 25 variables, and
-    # fewer iterations), by LSMR for a large one (2 ms less per iteration at 109x110)
-    solver = "lsmr"
+    squares = [0, 0]  # of which by Levenberg-Marquardt (numeric.project's fallback)
 
     def pays(record) -> bool:
         return record[0] < 40 or record[1] * 20 >= record[0]
@@ -1023,22 +987,23 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     for i in range(n_seeds):
         x0 = starts[i].copy()
         # Two ways from each random point. The projection of the point itself, as before
-        # the two-stage seed (Newton, and least_squares while fewer than 10 of its seeds
-        # have converged), its curves traced at once; where it fails, the two-stage seed
+        # the two-stage seed (Newton, and Levenberg-Marquardt while fewer than 10 of its
+        # seeds have converged), its curves traced at once; where it fails, the two-stage seed
         # (on the examples and robots it reaches the set 1.1 to 12 times as often, for
         # less time), kept for after the last random point, so that the
         # curves traced are at least those the first way finds (tracing is order-
         # dependent: on the planar Stewart the seeds taken in one stream missed a
         # curve). Each way while it pays: after 40 tries, at least 1 in 20 reaching the
         # set (on the Panda's section Newton from the point never does, at 56 ms a try,
-        # and least_squares once in 60, at 0.4 s).
+        # and scipy's least_squares, which the Levenberg-Marquardt replaced, once in 60,
+        # at 0.4 s).
         before = len(converged)
         if pays(plain):
             lsq = plain[1] + squares[1] < 10 and pays(squares)
             y = newton_from(i)
             plain[0] += 1
             if y is None and lsq:
-                y = project(num, x0, fallback=True, tr_solver=solver, newton=False)
+                y = project(num, x0, fallback=True, newton=False)
                 squares[0] += 1
                 squares[1] += y is not None
             elif y is not None:
