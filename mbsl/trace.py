@@ -534,7 +534,9 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
     closing = (0.75 * h) ** 2  # back within 0.75 h of the start: closed
     hits = 0
     sign = _orientation(num.J(x0), t0)
-    frozen = _Frozen() if num.n > LARGE else None
+    # LU factors need the square [J; t]: with dependent equations (two section equations
+    # that cut one freedom, say) J has n rows, not n - 1, and correct() takes its steps
+    frozen = _Frozen() if num.n > LARGE and num.m == num.n - 1 else None
     bend = np.zeros(num.n)  # dt/ds from the last step: the predictor's second-order term
     for _ in range(max_steps):
         y = Jy = None

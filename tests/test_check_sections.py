@@ -19,7 +19,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: one thread
 
 import numpy as np
 
-from conftest import EXAMPLES, TESTS
+from conftest import EXAMPLES, ROOT, TESTS
 from mbsl.driver import compile_file, compile_text
 from mbsl.numeric import NumericSystem
 from mbsl.report import _dimension_disagreement, degeneracy_report
@@ -213,3 +213,24 @@ def test_dependent_sections_from_the_command_line_are_named_there(mbslc, tmp_pat
     assert err.startswith("--section 1:1:1: warning: the section equations are dependent: ")
     assert "section cos(j1) = sqrt(3)/2 and section sin(j1) = 1/2 (--section 1), with " \
            "equation 3: circle of angle j1: c_j1^2 + s_j1^2 = 1 (line 5);" in err
+
+
+def test_trace_takes_dependent_sections_of_a_large_system(mbslc, tmp_path):
+    """Above numeric.LARGE variables trace's walk reuses the LU factors of the square
+    [J; t]; with two section equations that cut one freedom (cos and sin of j6 fixed,
+    the PUMA twin's 62 variables) J has n rows and the walk must take the corrector's
+    steps instead (it stopped on LAPACK's shape check). The curves are those of the
+    twin's own single section equation."""
+    text = (ROOT / "benchmarks" / "twins" / "puma_arm_eq.mbs").read_text(encoding="utf-8")
+    one = "section j1 = 0.3, j2 = 0.5, j4 = 0.2, s6 = sin(0.1)"
+    assert one in text
+    path = _write(tmp_path, text.replace(one, one.replace("s6 =", "c6 = cos(0.1), s6 =")))
+    out_csv = tmp_path / "dep.csv"
+    code, out, err = mbslc("trace", path, "--points", "60", "--csv", str(out_csv), "-q")
+    assert code == 0, err
+    assert "Traceback" not in err and "dimension 1 (curves" in out
+    rows = out_csv.read_text(encoding="utf-8").splitlines()
+    head = rows[0].split(",")
+    c6, s6 = head.index("c6"), head.index("s6")
+    values = np.array([[float(r.split(",")[c6]), float(r.split(",")[s6])] for r in rows[1:]])
+    assert len(values) > 100 and np.allclose(values, [np.cos(0.1), np.sin(0.1)], atol=1e-9)
