@@ -133,6 +133,8 @@ def test_a_missing_named_binary_skips_too(tmp_path):
     (("--file", "x.cuik"), "expected LABEL=SYSTEM.cuik:TRACED.mbs"),
     (("--file", "a-b=x.cuik:y.mbs"), "LABEL a name"),
     (("--repeat", "0"), "--repeat must be at least 1"),
+    (("--limit", "0"), "--limit must be a positive number of seconds"),
+    (("--limit", "nan"), "--limit must be a positive number of seconds"),
 ])
 def test_usage_errors(args, message, tmp_path):
     fake = tmp_path / "cuik"
@@ -140,6 +142,24 @@ def test_usage_errors(args, message, tmp_path):
     fake.chmod(0o755)
     proc = _bench("--cuik", str(fake), *args)
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr
+
+
+def test_a_run_over_its_limit_is_stopped_and_reported_unfinished(tmp_path):
+    """A solver that does not finish (here one that sleeps) is stopped after --limit wall
+    seconds, its row says so, and the benchmark goes on and exits 0."""
+    import time
+    fake = tmp_path / "cuik"
+    fake.write_text("#!/bin/sh\nexec sleep 60\n")
+    fake.chmod(0o755)
+    start = time.monotonic()
+    proc = _bench("--cuik", str(fake), "--limit", "1", "--repeat", "2",
+                  "--file", f"slow={ROOT / 'tests' / 'twins' / 'four_bar_eq.mbs'}")
+    assert proc.returncode == 0, proc.stderr
+    assert time.monotonic() - start < 40
+    assert "slow run 1: unfinished, stopped after 1 s" in proc.stderr
+    assert "slow run 2" not in proc.stderr  # the next run would be stopped too
+    row = next(line for line in proc.stdout.splitlines() if line.startswith("| slow |"))
+    assert "unfinished: stopped after 1 s wall" in row
 
 
 def _load_bench():
