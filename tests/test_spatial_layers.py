@@ -132,14 +132,15 @@ def test_layer_limit_holds_the_joint_angle():
     assert x[k] < 0 and not num.inside(x, 1e-9)
 
 
-def _max_degree(system) -> int:
-    out = 0
+def _degrees(system) -> list:
+    """(degree, origin description) of each equation of Phi."""
+    out = []
+    constants = {sympy.Symbol(str(c)) for c in system.constant_values()}
     for e in system.equations:
         if e.kind in PHI_KINDS:
-            constants = {sympy.Symbol(str(c)) for c in system.constant_values()}
             names = sorted(e.expr.free_symbols - constants, key=lambda s: s.name)
-            if names:
-                out = max(out, sympy.Poly(e.expr, *names).total_degree())
+            degree = sympy.Poly(e.expr, *names).total_degree() if names else 0
+            out.append((degree, e.origin.description))
     return out
 
 
@@ -148,10 +149,60 @@ SPATIAL = ["elbow_arm", "puma_arm", "rotary_delta", "three_rps", "linear_delta",
 
 
 @pytest.mark.parametrize("name", SPATIAL)
-def test_no_equation_of_phi_above_degree_two(name):
-    """A layer frame of degree 2 is never multiplied again: a leg's squared length, a
-    slider's stroke, a dot product of axes or a frame turned from it take variables."""
-    assert _max_degree(compile_example(name)) <= 2
+def test_no_product_of_phi_above_degree_two_but_a_frames_definitions(name):
+    """A layer frame is never multiplied beyond degree 2 by a leg's squared length, a
+    slider's stroke or a dot product of axes: those take variables. Only a frame started
+    on a parent of degree 2 (the PUMA's wrist1 = Rz(j1)·Ry(fore)·Rx(j4)) has its nine
+    variables defined by equations of degree 3, and nothing multiplies them further."""
+    degrees = _degrees(compile_example(name))
+    assert all(d <= 2 for d, why in degrees if not why.startswith("rotation of body"))
+    assert all(d <= 3 for d, _ in degrees)
+    cubic = {why for d, why in degrees if d == 3}
+    assert cubic == ({"rotation of body wrist1 through revolute j4"} if name == "puma_arm"
+                     else set())
+
+
+
+WRIST = ("revolute j4: fore(0.8, 0, 0) -- wrist(0, 0, 0) axis (1, 0, 0)\n"
+         "revolute j5: wrist(0, 0, 0) -- hand(0, 0, 0) axis (0, 1, 0)\n"
+         "point P = hand(0.1, 0.2, 0.3)\noutput P\nsingular wrt outputs")
+
+
+def test_a_new_layer_on_a_degree_two_frame_takes_the_variables_itself():
+    """A revolute joint across the forearm's axis (the wrist's j4) starts a new layer on
+    a frame of degree 2: the forearm keeps its expressions, and the wrist, which the hand
+    turns again, has its nine variables defined by equations of degree 3 (the PUMA's
+    wrist1; the real CUIK was 1.7 times as slow with the forearm's variables). Its
+    Phi vanishes at the forward kinematics (the wrist's frame Rz(j1)·Ry(j2 + j3)·Rx(j4),
+    the hand's point) at random angles, and not off it."""
+    system = compile_text(ARM.format(bodies=", wrist, hand", rest=WRIST), "arm.mbs")
+    names = set(system.variable_names())
+    assert "fore_ux" not in names and "wrist_ux" in names and "hand_ux" not in names
+    degrees = _degrees(system)
+    assert {why for d, why in degrees if d == 3} == {"rotation of body wrist through "
+                                                      "revolute j4"}
+    num = phi_system(system)
+    rz = lambda t: np.array([[np.cos(t), -np.sin(t), 0], [np.sin(t), np.cos(t), 0], [0, 0, 1]])
+    ry = lambda t: np.array([[np.cos(t), 0, np.sin(t)], [0, 1, 0], [-np.sin(t), 0, np.cos(t)]])
+    rx = lambda t: np.array([[1, 0, 0], [0, np.cos(t), -np.sin(t)], [0, np.sin(t), np.cos(t)]])
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        j1, j2, j3, j4, j5 = rng.uniform(-np.pi, np.pi, 5)
+        theta = {"j1": j1, "j2": j2, "fore": j2 + j3, "j4": j4, "j5": j5}
+        values = {}
+        for a in system.angles:
+            values[a.cos], values[a.sin] = np.cos(theta[a.name]), np.sin(theta[a.name])
+        wrist = rz(j1) @ ry(j2 + j3) @ rx(j4)
+        for k, a in enumerate("uvw"):
+            for i, c in enumerate("xyz"):
+                values[f"wrist_{a}{c}"] = wrist[i, k]
+        p = np.array([0, 0, 1.0]) + rz(j1) @ ry(j2) @ np.array([1.0, 0, 0]) \
+            + rz(j1) @ ry(j2 + j3) @ np.array([0.8, 0, 0]) + wrist @ ry(j5) @ [0.1, 0.2, 0.3]
+        values.update(P_x=p[0], P_y=p[1], P_z=p[2])
+        x = np.array([values[n] for n in num.names])
+        assert np.abs(num.F(x)).max() < 1e-12
+        x[num.names.index("wrist_vy")] += 1e-3  # off the frame: a residual
+        assert np.abs(num.F(x)).max() > 1e-4
 
 
 ARM = """\
@@ -180,11 +231,12 @@ revolute j3: upper(l2, 0, 0) -- fore(0, 0, 0) axis (0, 1, 0)
                "output hand.orientation\nsingular wrt outputs", {"fore"}),
 ])
 def test_a_degree_two_frame_in_a_product_takes_variables(bodies, rest, frames):
+    # (the forearm's frame, the parent of a new layer, keeps its expressions: below)
     """A layer frame of degree 2 (the forearm, after the parallel elbow) that a product
     would multiply again is written as nine variables defined by nine equations: the
     system stays quadratic."""
     system = compile_text(ARM.format(bodies=bodies, rest=rest), "arm.mbs")
-    assert _max_degree(system) <= 2
+    assert max(d for d, _ in _degrees(system)) <= 2
     names = set(system.variable_names())
     written = {b for b in ("upper", "fore") if f"{b}_ux" in names}
     assert written == frames

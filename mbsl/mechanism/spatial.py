@@ -539,7 +539,12 @@ class SpatialLowering(Lowering):
             self.layer_of_joint[j.name] = child
             cs = (sympy.Symbol(cos), sympy.Symbol(sin))
         else:
-            self.need_low(parent)
+            # a new layer on a parent of degree 2 (the PUMA's forearm, Rz(j1)·Ry(g)) keeps
+            # the parent's expressions: the child's entries have degree 3 and become its nine
+            # variables where something multiplies them again. The real CUIK took the PUMA
+            # with the parent's nine variables instead over 1.7 times as long
+            # (benchmarks/README.md)
+            self.need_low(parent, most=3)
             anchor, layer_axis = parent, axis
             self.add_angle(j, j.name, j.names)
             self.joint_angles[j.name] = (j.name,)
@@ -557,13 +562,14 @@ class SpatialLowering(Lowering):
                    for axis in turned_columns(anchor.columns(), rotation(f.axis, *f.cs))]
         f.degree = 1 if f.names is not None else anchor.degree + 1
 
-    def need_low(self, cls: str, names: bool = False):
+    def need_low(self, cls: str, names: bool = False, most: int = 2):
         """A class whose rotation enters a product (a dot product of axes, a slider's
-        stroke times its direction, a leg's squared length): a layer frame of degree 2 is
-        written as nine variables defined by nine equations of degree 2, so no equation's
-        degree exceeds 2 (or with ``names``, any layer frame: its orientation is named)."""
+        stroke times its direction, a leg's squared length): a layer frame of degree
+        ``most`` or more is written as nine variables defined by nine equations of its
+        degree, so no product raises a degree above ``most`` (or with ``names``, any
+        layer frame: its orientation is named)."""
         f = self.frames[cls]
-        if f.kind == "layer" and f.names is None and (f.degree >= 2 or names):
+        if f.kind == "layer" and f.names is None and (f.degree >= most or names):
             f.names = _frame_names(cls)
             f.degree = 1
 
