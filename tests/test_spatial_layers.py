@@ -205,6 +205,19 @@ def test_a_new_layer_on_a_degree_two_frame_takes_the_variables_itself():
         assert np.abs(num.F(x)).max() > 1e-4
 
 
+
+def test_a_new_layer_on_a_frame_of_sums_takes_the_parents_variables():
+    """Where the parent's entries are sums (the shoulder and elbow about a tilted axis, as
+    a URDF robot's joints turned by an rpy), its expressions are not multiplied into the
+    child's (dense products of degree 3): the forearm takes its nine variables, the wrist
+    is of degree 2, and no equation of Phi is above degree 2."""
+    tilted = ARM.replace("axis (0, 1, 0)", "axis (0, 0.6, 0.8)")
+    assert tilted.count("axis (0, 0.6, 0.8)") == 2
+    system = compile_text(tilted.format(bodies=", wrist, hand", rest=WRIST), "arm.mbs")
+    names = set(system.variable_names())
+    assert "fore_ux" in names and "wrist_ux" in names
+    assert max(d for d, _ in _degrees(system)) <= 2
+
 ARM = """\
 mechanism arm
 spatial

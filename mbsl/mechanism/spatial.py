@@ -539,12 +539,15 @@ class SpatialLowering(Lowering):
             self.layer_of_joint[j.name] = child
             cs = (sympy.Symbol(cos), sympy.Symbol(sin))
         else:
-            # a new layer on a parent of degree 2 (the PUMA's forearm, Rz(j1)·Ry(g)) keeps
-            # the parent's expressions: the child's entries have degree 3 and become its nine
-            # variables where something multiplies them again. The real CUIK took the PUMA
-            # with the parent's nine variables instead over 1.7 times as long
-            # (benchmarks/README.md)
-            self.need_low(parent, most=3)
+            # a new layer on a parent of degree 2 whose axes' entries are single products
+            # (the PUMA's forearm, Rz(j1)·Ry(fore)) keeps the parent's expressions: the
+            # child's entries have degree 3, a few terms each, and become its nine variables
+            # where something multiplies them again. The real CUIK took the PUMA with the
+            # parent's nine variables over 1.7 times as long (benchmarks/README.md). A
+            # parent with sums in its entries (a URDF robot's joints turned by an rpy)
+            # takes its variables: the child's products would be dense (a Kinova's 5,000
+            # characters an equation, twice the compile time)
+            self.need_low(parent, most=3 if self._single_terms(parent) else 2)
             anchor, layer_axis = parent, axis
             self.add_angle(j, j.name, j.names)
             self.joint_angles[j.name] = (j.name,)
@@ -554,6 +557,29 @@ class SpatialLowering(Lowering):
         self.frames[child] = Frame("layer", None, j.name, parent, sign, origin, None, anchor,
                                    layer_axis, phi, cs, self.frames[anchor].degree + 1)
         self.layers.append(child)  # its expressions: settle, once the anchors are final
+
+    def _single_terms(self, cls: str) -> bool:
+        """Whether each entry of the class's axes, as they stand now, is one product or 0:
+        the fixed identity turned by at most two coordinate rotations (the PUMA's forearm
+        Rz(j1)·Ry(fore)). Only a choice of formulation hangs on it: a frame that settle
+        later makes variables changes the terms, not the equations' zeros."""
+        cols = self._columns_now(cls)
+        return cols is not None and all(len(sympy.Add.make_args(e)) <= 1
+                                        for axis in cols for e in axis)
+
+    def _columns_now(self, cls: str):
+        f = self.frames[cls]
+        if f.names is not None:
+            return [[sympy.Symbol(n) for n in axis] for axis in f.names]
+        if f.kind == "fixed" and f.exprs is None:
+            return f.columns()
+        if f.kind != "layer":
+            return None
+        anchor = self._columns_now(f.anchor)
+        if anchor is None:
+            return None
+        return [[expand(e) for e in axis]
+                for axis in turned_columns(anchor, rotation(f.axis, *f.cs))]
 
     def layer_exprs(self, cls: str):
         f = self.frames[cls]
