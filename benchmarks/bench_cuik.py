@@ -96,9 +96,10 @@ CASES = (
     Case("gough_stewart_ups", EXAMPLES / "gough_stewart_ups.mbs",
          BENCH / "twins" / "gough_stewart_eq.mbs", 0.05, limit=600.0),
     # the PUMA-like arm's section in (j3, j5), singular w.r.t. the hand's pose, against its
-    # forearm's absolute angle and its wrist's frames by hand (stopped after 10 minutes)
+    # forearm's absolute angle and its wrist's frames by hand (about 6 CPU minutes each;
+    # stopped after 15)
     Case("puma_arm", EXAMPLES / "puma_arm.mbs", BENCH / "twins" / "puma_arm_eq.mbs", 0.1,
-         limit=600.0),
+         limit=900.0),
 )
 
 

@@ -16,7 +16,9 @@ variables ``B_ux … B_wz`` named after the class's first body B:
   difference; or, where J must be a variable, φ₂ defined from φ₁ and J by two
   product equations. A layer frame of degree 2 is written as nine variables
   with nine defining equations of degree 2 where a product would multiply it
-  again (``need_low``);
+  again (``need_low``), except for a new layer turned from it where its
+  entries are single products (the PUMA's forearm): that layer takes the
+  variables, defined by equations of degree 3;
 - **through a universal joint** J with axes A1 (first body) and A2 (second):
   R₂ = R₁·Rot(A1, J_1)·Rot(A2, J_2), through the joint's cross frame M =
   R₁·Rot(A1, J_1) (nine more variables, ``J_ux … J_wz``) so no equation has a
