@@ -692,7 +692,7 @@ def descend(num: NumericSystem, x0: np.ndarray, evaluations: int = 50) -> np.nda
 
 
 def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
-            newton: bool = True) -> Optional[np.ndarray]:
+            newton: bool = True, interior: bool = False) -> Optional[np.ndarray]:
     """The point of the solution set reached from x0, or None.
 
     First a bounded Gauss-Newton (minimum-norm Newton steps, each iterate projected on
@@ -703,16 +703,34 @@ def project(num: NumericSystem, x0: np.ndarray, fallback: bool = True,
     on 8 of 10 examples (the four-bar 60 of 60 against 28, the 6-UPS 38 against 10; the
     rotary Delta 10 against 14, the 3-RPS 25 against 31), at a twentieth to a fortieth of
     the time, and without SciPy's optimize module (0.06 s of import). Without newton,
-    the fallback alone (the caller has tried Newton from x0)."""
+    the fallback alone (the caller has tried Newton from x0).
+
+    With interior, the fallback is scipy's least_squares instead (trust-region
+    reflective, 25 evaluations), as assembled_configurations needs: descend holds a
+    variable at a bound its gradient points across, and so ends at a bound from most
+    starts (the Trisector: 194 of 200, none inside), where a configuration of a joint at
+    its limit is not generic; least_squares' reflective steps end inside."""
     with np.errstate(all="ignore"):
         if newton:
             x = accept(num, newton_polish(num, np.clip(x0, num.lo, num.hi), 25, clip=True))
             if x is not None or not fallback:
                 return x
-        x = descend(num, x0)
-        if not np.all(np.isfinite(x)) or num.residual(x) > 1e-3:
+        x = _least_squares(num, x0) if interior else descend(num, x0)
+        if x is None or not np.all(np.isfinite(x)) or num.residual(x) > 1e-3:
             return None
         return accept(num, newton_polish(num, x))
+
+
+def _least_squares(num: NumericSystem, x0: np.ndarray) -> Optional[np.ndarray]:
+    """scipy's bounded least_squares from x0 (25 evaluations), or None where it fails."""
+    from scipy.optimize import least_squares
+    lo, hi = num.lo, num.hi
+    wide = np.where(hi > lo, hi, lo + 1e-12)  # least_squares needs lo < hi
+    try:
+        return least_squares(num.F, np.clip(x0, lo, wide), jac=num.J, bounds=(lo, wide),
+                             method="trf", x_scale="jac", max_nfev=25).x
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+        return None
 
 
 def phi_indices(system: System) -> tuple[list[int], list[str]]:
@@ -729,7 +747,7 @@ def assembled_configurations(system: System, count: int = 5, tries: int = 400,
     """Up to count assembled configurations (points of Φ = 0 in the ranges, q only) from
     random starts; (Φ as a NumericSystem, the points). Deterministic: a fixed seed.
 
-    The Levenberg-Marquardt fallback where Newton fails only for the first 50 starts: a
+    The least-squares fallback where Newton fails only for the first 50 starts: a
     mechanism that does not assemble costs little. Configurations strictly inside
     the ranges come first: one with a variable at a bound (a joint at its limit, t = 0) is
     not generic, and dΦ_z loses a rank there legitimately.
@@ -758,7 +776,7 @@ def assembled_configurations(system: System, count: int = 5, tries: int = 400,
         for i, j in pairs:
             t = rng.random() * 2 * np.pi
             x0[i], x0[j] = np.cos(t), np.sin(t)
-        x = project(num, x0, fallback=k < 50)
+        x = project(num, x0, fallback=k < 50, interior=True)
         if x is not None:
             inside = bool(np.all((x - num.lo > margin) | free)
                           and np.all((num.hi - x > margin) | free))

@@ -130,10 +130,12 @@ def test_pose_of_interest_gets_six_rows_without_multiplier(puma):
 def test_check_says_dimension_five_and_no_degenerate_block(puma):
     numeric, warnings = degeneracy_report(puma)
     report = check_report(puma, numeric, len(warnings))
-    assert "expected dimension: 5 (nu + ne' - ne - 1 = 12 + 40 - 46 - 1)" in report
-    assert "rank dPhi_q: 46 = ne (no redundant equation)" in report
+    # the forearm's frame keeps its expressions (a new layer on single products): 37 rows
+    # of Phi, 31 of them with a z entry
+    assert "expected dimension: 5 (nu + ne' - ne - 1 = 12 + 31 - 37 - 1)" in report
+    assert "rank dPhi_q: 37 = ne (no redundant equation)" in report
     assert "mobility (numerical): 6" in report
-    assert re.search(r"multiplier block dPhi_z: rank 40 = ne' \(generically full", report)
+    assert re.search(r"multiplier block dPhi_z: rank 31 = ne' \(generically full", report)
     assert not warnings and not puma.warnings
 
 
