@@ -815,6 +815,12 @@ def _run_trace(args, reporter: "_Reporter") -> int:
                          + "".join(f"; wrote {p}" for p, _ in outputs) + "\n")
         return 0
     n_c = result.n_components
+    expected, counted = system.expected_dimension, ""
+    if result.dimension != expected:  # dependent section equations? (check's count)
+        from .report import corrected_dimension
+        expected = corrected_dimension(system)
+        if expected != system.expected_dimension:
+            counted = ", the dependent section equations counted once"
     what = {0: "isolated points", 1: "curves"}.get(result.dimension, "sampled points only")
     d_seen = ", ".join(f"{d}: {k}" for d, k in sorted(result.dimensions.items()))
     mixed = components_sentence(result)  # components of another dimension than the set's
@@ -831,7 +837,7 @@ def _run_trace(args, reporter: "_Reporter") -> int:
                 f"{'s' if n != 1 else ''}" for d, n in sorted(kinds.items()))
     sys.stdout.write(
         f"{system.name}: {len(result.points)} points, {head}"
-        f"expected {system.expected_dimension}; observed at the seeds {d_seen}), {pieces} "
+        f"expected {expected}{counted}; observed at the seeds {d_seen}), {pieces} "
         f"from {result.seeds_converged} of {result.seeds_tried} seeds, "
         f"{result.seconds:.1f} s" + drawn + "".join(f"; wrote {p}" for p, _ in outputs) + "\n")
     if system.limits and result.dimension == 1:
@@ -842,9 +848,9 @@ def _run_trace(args, reporter: "_Reporter") -> int:
     if agreement is not None:
         from .boxes import report
         sys.stdout.write(report(agreement, sol, result, num, xy, angles, rename))
-    if result.dimension != system.expected_dimension and result.dimension in (0, 1):
+    if result.dimension != expected and result.dimension in (0, 1):
         reporter.show(warning(f"the observed dimension {result.dimension} differs from the "
-                              f"expected {system.expected_dimension}: the system may be "
+                              f"expected {expected}{counted}: the system may be "
                               "degenerate (see mbslc check)", system.wrt_span))
     if result.dimension not in (0, 1):
         reporter.show(warning(f"the solution set has dimension {result.dimension}: only the "

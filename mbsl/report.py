@@ -378,6 +378,29 @@ def _section_rank(system: System, num, found, local, ranks, phi) -> Optional[Sec
     return SectionRank(len(sections), r, expected, involved, tuple(sorted(through)))
 
 
+def corrected_dimension(system: System, configurations: int = 5, tries: int = 200,
+                        seed: int = 0) -> int:
+    """The expected dimension with dependent section equations counted once, as check
+    reports it (SectionRank.corrected), from assembled configurations; the count as is
+    where there are no sections, none are dependent, or no regular configuration is
+    found. For trace, whose observed dimension is compared with it."""
+    from .numeric import assembled_configurations, numeric_rank, phi_indices
+
+    if not any(e.kind == "section" for e in system.equations):
+        return system.expected_dimension
+    num, found = assembled_configurations(system, configurations, tries, seed, circles=True)
+    if num is None or not found:
+        return system.expected_dimension
+    phi, _ = phi_indices(system)
+    local, ranks = [], []
+    for k, x in enumerate(found):
+        d, found[k], r = _classify(num, x, len(phi), numeric_rank(num.J(x), RANK_RTOL))
+        local.append(d)
+        ranks.append(r)
+    sections = _section_rank(system, num, found, local, ranks, phi)
+    return sections.corrected if sections is not None else system.expected_dimension
+
+
 def _section_warning(system: System, sections: SectionRank):
     """The warning for dependent section equations: the statements, how many are
     dependent, the equations of Φ their dependency goes through, and the expected

@@ -229,8 +229,21 @@ def test_trace_takes_dependent_sections_of_a_large_system(mbslc, tmp_path):
     code, out, err = mbslc("trace", path, "--points", "60", "--csv", str(out_csv), "-q")
     assert code == 0, err
     assert "Traceback" not in err and "dimension 1 (curves" in out
+    # the expected dimension counts the dependent pair once, as check does: no warning
+    assert "expected 1, the dependent section equations counted once" in out
+    assert "differs from the expected" not in err
     rows = out_csv.read_text(encoding="utf-8").splitlines()
     head = rows[0].split(",")
     c6, s6 = head.index("c6"), head.index("s6")
     values = np.array([[float(r.split(",")[c6]), float(r.split(",")[s6])] for r in rows[1:]])
     assert len(values) > 100 and np.allclose(values, [np.cos(0.1), np.sin(0.1)], atol=1e-9)
+
+
+def test_trace_counts_dependent_sections_once_as_check_does(mbslc):
+    """The 2R arm's section cos(j1), sin(j1) cuts one freedom: trace observes isolated
+    points, expects 0 (not the -1 counted with each equation) and does not warn."""
+    code, out, err = mbslc("trace", str(TWO_R), "--points", "40")
+    assert code == 0
+    assert ("dimension 0 (isolated points; expected 0, the dependent section equations "
+            "counted once;") in out
+    assert "differs from the expected" not in err
