@@ -123,6 +123,19 @@ def _on_a_family(num, x, r: int, tries: int = 3) -> bool:
     return True
 
 
+def _classify_all(num, found: list, ne: int) -> tuple[list, list]:
+    """_classify at each configuration found (each replaced by the one _classify returns):
+    the local dimensions of C and the ranks of dΦ_q."""
+    from .numeric import numeric_rank
+
+    local, ranks = [], []
+    for k, x in enumerate(found):
+        d, found[k], r = _classify(num, x, ne, numeric_rank(num.J(x), RANK_RTOL))
+        local.append(d)
+        ranks.append(r)
+    return local, ranks
+
+
 def _classify(num, x, ne: int, r: int):
     """(local dimension of C at a configuration, the configuration, rank dΦ_q there).
 
@@ -212,11 +225,7 @@ def degeneracy_report(system: System, configurations: int = 5, tries: int = 400,
     # The local dimension of C at each configuration: nq - rank where the rank is full or
     # its deficiency persists nearby; None at a singular point (a crossing of branches)
     # with no regular one found next to it
-    local, ranks = [], []
-    for k, x in enumerate(found):
-        d, found[k], r = _classify(num, x, ne, numeric_rank(num.J(x), RANK_RTOL))
-        local.append(d)
-        ranks.append(r)
+    local, ranks = _classify_all(num, found, ne)
     jacobians = [num.J(x) for x in found]
     deficient = [k for k, d in enumerate(local) if d is not None and ranks[k] < ne]
     lines.append(f"  numerical check: {len(found)} assembled configuration"
@@ -384,7 +393,7 @@ def corrected_dimension(system: System, configurations: int = 5, tries: int = 20
     reports it (SectionRank.corrected), from assembled configurations; the count as is
     where there are no sections, none are dependent, or no regular configuration is
     found. For trace, whose observed dimension is compared with it."""
-    from .numeric import assembled_configurations, numeric_rank, phi_indices
+    from .numeric import assembled_configurations, phi_indices
 
     if not any(e.kind == "section" for e in system.equations):
         return system.expected_dimension
@@ -392,11 +401,7 @@ def corrected_dimension(system: System, configurations: int = 5, tries: int = 20
     if num is None or not found:
         return system.expected_dimension
     phi, _ = phi_indices(system)
-    local, ranks = [], []
-    for k, x in enumerate(found):
-        d, found[k], r = _classify(num, x, len(phi), numeric_rank(num.J(x), RANK_RTOL))
-        local.append(d)
-        ranks.append(r)
+    local, ranks = _classify_all(num, found, len(phi))
     sections = _section_rank(system, num, found, local, ranks, phi)
     return sections.corrected if sections is not None else system.expected_dimension
 

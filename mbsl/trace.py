@@ -860,7 +860,7 @@ def walked_dimension(num: NumericSystem, piece: np.ndarray, samples: int = 9) ->
             low += 1
             if 2 * low >= len(idx):  # at most half of them high
                 return 1
-    if 2 * low >= len(idx):  # (no point)
+    if not high:  # (no point sampled)
         return 1
     seen = Counter(observed_dimension(num, piece[k]) for k in high[len(high) // 2:][:3])
     return max(seen.most_common(), key=lambda item: (item[1], item[0]))[0]

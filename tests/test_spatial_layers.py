@@ -182,9 +182,7 @@ def test_a_new_layer_on_a_degree_two_frame_takes_the_variables_itself():
     assert {why for d, why in degrees if d == 3} == {"rotation of body wrist through "
                                                       "revolute j4"}
     num = phi_system(system)
-    rz = lambda t: np.array([[np.cos(t), -np.sin(t), 0], [np.sin(t), np.cos(t), 0], [0, 0, 1]])
-    ry = lambda t: np.array([[np.cos(t), 0, np.sin(t)], [0, 1, 0], [-np.sin(t), 0, np.cos(t)]])
-    rx = lambda t: np.array([[1, 0, 0], [0, np.cos(t), -np.sin(t)], [0, np.sin(t), np.cos(t)]])
+    x_, y_, z_ = (1, 0, 0), (0, 1, 0), (0, 0, 1)
     rng = np.random.default_rng(3)
     for _ in range(5):
         j1, j2, j3, j4, j5 = rng.uniform(-np.pi, np.pi, 5)
@@ -192,12 +190,13 @@ def test_a_new_layer_on_a_degree_two_frame_takes_the_variables_itself():
         values = {}
         for a in system.angles:
             values[a.cos], values[a.sin] = np.cos(theta[a.name]), np.sin(theta[a.name])
-        wrist = rz(j1) @ ry(j2 + j3) @ rx(j4)
+        wrist = rot(z_, j1) @ rot(y_, j2 + j3) @ rot(x_, j4)
         for k, a in enumerate("uvw"):
             for i, c in enumerate("xyz"):
                 values[f"wrist_{a}{c}"] = wrist[i, k]
-        p = np.array([0, 0, 1.0]) + rz(j1) @ ry(j2) @ np.array([1.0, 0, 0]) \
-            + rz(j1) @ ry(j2 + j3) @ np.array([0.8, 0, 0]) + wrist @ ry(j5) @ [0.1, 0.2, 0.3]
+        p = np.array([0, 0, 1.0]) + rot(z_, j1) @ rot(y_, j2) @ np.array([1.0, 0, 0]) \
+            + rot(z_, j1) @ rot(y_, j2 + j3) @ np.array([0.8, 0, 0]) \
+            + wrist @ rot(y_, j5) @ [0.1, 0.2, 0.3]
         values.update(P_x=p[0], P_y=p[1], P_z=p[2])
         x = np.array([values[n] for n in num.names])
         assert np.abs(num.F(x)).max() < 1e-12

@@ -578,16 +578,12 @@ class SpatialLowering(Lowering):
         if f.kind != "layer":
             return None
         anchor = self._columns_now(f.anchor)
-        if anchor is None:
-            return None
-        return [[expand(e) for e in axis]
-                for axis in turned_columns(anchor, rotation(f.axis, *f.cs))]
+        return None if anchor is None else _layer_columns(f, anchor)
 
     def layer_exprs(self, cls: str):
         f = self.frames[cls]
         anchor = self.frames[f.anchor]
-        f.exprs = [[expand(e) for e in axis]
-                   for axis in turned_columns(anchor.columns(), rotation(f.axis, *f.cs))]
+        f.exprs = _layer_columns(f, anchor.columns())
         f.degree = 1 if f.names is not None else anchor.degree + 1
 
     def need_low(self, cls: str, names: bool = False, most: int = 2):
@@ -928,6 +924,12 @@ def _parallel(a, b) -> int:
     if any(abs(float(x)) > 1e-12 for x in c) or any(sympy.simplify(x) != 0 for x in c):
         return 0
     return 1 if float(dot(a, b)) > 0 else -1
+
+
+def _layer_columns(f: Frame, anchor_cols) -> list:
+    """A layer frame's axes, expanded: its anchor's axes turned by Rot(axis, φ)."""
+    return [[expand(e) for e in axis]
+            for axis in turned_columns(anchor_cols, rotation(f.axis, *f.cs))]
 
 
 def turned_columns(cols, rot) -> list:
