@@ -91,8 +91,9 @@ CASES = (
     # the spec's Gough-Stewart section, against each leg's |P + R b - A|^2 typed out
     Case("gough_stewart", EXAMPLES / "gough_stewart.mbs", BENCH / "twins" / "gough_stewart_eq.mbs",
          0.05),
-    # the spec's Gough-Stewart section from leg bodies (6-UPS: each leg's direction kept),
-    # against gough_stewart's twin: the same platform section (stopped after 10 minutes)
+    # the spec's Gough-Stewart section from leg bodies (6-UPS: each leg lowered as its
+    # length), against gough_stewart's twin: the same platform section (stopped after 10
+    # minutes, as the 114 variables of the legs' joints kept were)
     Case("gough_stewart_ups", EXAMPLES / "gough_stewart_ups.mbs",
          BENCH / "twins" / "gough_stewart_eq.mbs", 0.05, limit=600.0),
     # the PUMA-like arm's section in (j3, j5), singular w.r.t. the hand's pose, against its

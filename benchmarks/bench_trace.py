@@ -1,14 +1,17 @@
 """Benchmark: whole-process time of ``mbslc trace`` on the 3R arm and the 6-UPS.
 
-    python benchmarks/bench_trace.py [--runs 3] [--only three_r,gough_stewart_ups]
+    python benchmarks/bench_trace.py [--runs 3] [--only three_r,gough_stewart_ups,...]
                                      [--points 200] [--step 0.05] [--picture]
 
 Runs ``python -m mbsl.cli trace examples/CASE.mbs -q --points N --step H`` RUNS times per
 case (a fresh interpreter each time: imports, compilation, evaluation set-up, seeds,
 continuation and, with --picture, the PNG are all counted) and prints the median wall
 and CPU times. The cases are issue 16's: ``three_r`` (goal: under 1.5 s of CPU without
-a picture) and ``gough_stewart_ups``, the 6-UPS Gough-Stewart from leg bodies (113
-equations in 114 variables; goal: under 10 s).
+a picture) and the 6-UPS Gough-Stewart from leg bodies (goal: under 10 s), as the
+example is (``gough_stewart_ups``: each leg lowered as its length, 29 equations in 30
+variables) and with its legs' joints kept (``gough_stewart_ups_joints``: the example
+with the platform allowed down to z = 0.2, where a leg can reach its universal joint's
+lock; 113 equations in 114 variables).
 
 "Comparable to CUIK's SIGMA = 0.05": CUIK returns boxes of side at most SIGMA
 along the solution curves; here consecutive traced points are at most
@@ -25,9 +28,12 @@ import os
 import sys
 import tempfile
 
-from _timing import medians, run  # benchmarks/ is the script's folder, on sys.path
+from _timing import ROOT, medians, run  # benchmarks/ is the script's folder, on sys.path
 
-CASES = ("three_r", "gough_stewart_ups")
+CASES = ("three_r", "gough_stewart_ups", "gough_stewart_ups_joints")
+#: a case that is an example with one piece of its text replaced: (example, old, new)
+VARIANTS = {"gough_stewart_ups_joints": ("gough_stewart_ups", "platform.z in [0.7, 2.5]",
+                                         "platform.z in [0.2, 2.5]")}
 
 
 def main() -> int:
@@ -41,7 +47,16 @@ def main() -> int:
     args = p.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         for case in args.only.split(","):
-            command = ["trace", f"examples/{case}.mbs", "-q", "--points", str(args.points),
+            path = f"examples/{case}.mbs"
+            if case in VARIANTS:
+                example, old, new = VARIANTS[case]
+                text = (ROOT / "examples" / f"{example}.mbs").read_text()
+                if old not in text:
+                    sys.exit(f"bench_trace: {old!r} is no longer in examples/{example}.mbs")
+                path = os.path.join(tmp, f"{case}.mbs")
+                with open(path, "w") as f:
+                    f.write(text.replace(old, new))
+            command = ["trace", path, "-q", "--points", str(args.points),
                        "--step", str(args.step)]
             if args.picture:
                 command += ["-o", os.path.join(tmp, f"{case}.png")]

@@ -59,6 +59,20 @@ def compile_example(name: str, **options):
     return compile_file(str(EXAMPLES / f"{name}.mbs"), Options(**options))
 
 
+#: examples/gough_stewart_ups.mbs with the platform allowed down to z = 0.2, where a leg
+#: can reach its universal joint's lock: the legs keep their joints' angles and frames
+#: (the full universal-prismatic-spherical lowering, 114 variables)
+UPS_LOCK_REACHABLE = ("platform.z in [0.7, 2.5]", "platform.z in [0.2, 2.5]")
+
+
+def compile_variant(name: str, old: str, new: str, **options):
+    """An example with one piece of its text replaced (which must be there)."""
+    path = EXAMPLES / f"{name}.mbs"
+    text = path.read_text()
+    assert old in text, f"{old!r} is not in {path.name}"
+    return compile_file(str(path), Options(**options), text=text.replace(old, new))
+
+
 @pytest.fixture
 def golden(request):
     """golden(name, text): compare text with tests/golden/NAME (or rewrite it)."""

@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, least_squares, minimize
 
-from conftest import EXAMPLES, compile_example
+from conftest import EXAMPLES, UPS_LOCK_REACHABLE, compile_example, compile_variant
 from mbsl import solve
 from mbsl.driver import compile_text
 from mbsl.frontend.sol import read_file
@@ -115,6 +115,12 @@ class Phi:
 @lru_cache(maxsize=None)
 def phi(name: str) -> Phi:
     return Phi(compile_example(name))
+
+
+@lru_cache(maxsize=None)
+def ups_full() -> Phi:
+    """The 6-UPS with its legs' joints kept (the lock reachable: conftest)."""
+    return Phi(compile_variant("gough_stewart_ups", *UPS_LOCK_REACHABLE))
 
 
 # ------------------------------------------------------------ Gough–Stewart
@@ -251,21 +257,22 @@ def test_every_zero_of_the_plucker_determinant_is_on_the_traced_curve(gough_trac
 def test_gough_from_leg_bodies_is_singular_where_the_leg_version_is(gough_trace):
     """The 6-UPS formulation (universal joints, prismatic legs, spherical joints, loops
     closed at five spherical joints) at the leg version's traced points: assembled, and
-    its dPhi_z rank-deficient; at generic poses it is not."""
+    its dPhi_z rank-deficient; at generic poses it is not. Both lowerings: the legs'
+    joints kept, and each leg as its length (the example: the lock out of reach)."""
     num, result = gough_trace
-    ups = phi("gough_stewart_ups")
     p, r = _traced_poses(num, result)
     picks = np.linspace(0, len(p) - 1, 12).astype(int)
-    for k in picks:
-        values = gough_ups(p[k], r[k])
-        assert ups.residual(values) < 1e-9
-        assert ups.inside(values)
-        assert ups.smin_z(values) < 1e-8
-    for pose in (GENERIC_POSE, (np.array([0.3, -0.4, 1.0]), SECTION_R)):
-        values = gough_ups(*pose)
-        assert ups.residual(values) < 1e-12
-        assert ups.smin_z(values) > 1e-4
-        assert ups.rank_q(values) == ups.num.m
+    for ups, config in ((ups_full(), gough_ups), (phi("gough_stewart_ups"), gough_legs)):
+        for k in picks:
+            values = config(p[k], r[k])
+            assert ups.residual(values) < 1e-9
+            assert ups.inside(values)
+            assert ups.smin_z(values) < 1e-8
+        for pose in (GENERIC_POSE, (np.array([0.3, -0.4, 1.0]), SECTION_R)):
+            values = config(*pose)
+            assert ups.residual(values) < 1e-12
+            assert ups.smin_z(values) > 1e-4
+            assert ups.rank_q(values) == ups.num.m
 
 
 def _gough_singular_pose():
@@ -291,18 +298,21 @@ def test_gough_legs_numerical_truth():
 def test_gough_legs_and_ups_agree_at_random_poses():
     """Φ = 0 for both formulations at the same poses, and the two σ_min(dΦ_z) vanish
     together: both are zero exactly where the leg lines are dependent."""
-    g, ups = phi("gough_stewart"), phi("gough_stewart_ups")
+    g, ups, lean = phi("gough_stewart"), ups_full(), phi("gough_stewart_ups")
     rng = np.random.default_rng(5)
     for _ in range(5):
         p = np.array([rng.uniform(-0.4, 0.4), rng.uniform(-0.4, 0.4), rng.uniform(0.8, 1.4)])
         r = rot(rng.normal(size=3), rng.uniform(0, 0.5))
         assert g.residual(gough_legs(p, r)) < 1e-12
         assert ups.residual(gough_ups(p, r)) < 1e-12
+        assert lean.residual(gough_legs(p, r)) < 1e-12
         assert g.rank_q(gough_legs(p, r)) == g.num.m
         assert ups.rank_q(gough_ups(p, r)) == ups.num.m
+        assert lean.rank_q(gough_legs(p, r)) == lean.num.m
         lines = relative_smin(gough_lines(p, r))
         assert (lines > 1e-3) == (g.smin_z(gough_legs(p, r)) > 1e-4) \
-            == (ups.smin_z(gough_ups(p, r)) > 1e-5)
+            == (ups.smin_z(gough_ups(p, r)) > 1e-5) \
+            == (lean.smin_z(gough_legs(p, r)) > 1e-4)
 
 
 # ---------------------------------------------------------------- elbow arm

@@ -1,4 +1,6 @@
-"""The 6-UPS Gough-Stewart section traced as before its speed-up: every curve the trace
+"""The 6-UPS Gough-Stewart section, its legs' joints kept (the example with the platform
+allowed down to z = 0.2, where a leg can reach its universal's lock: conftest's
+UPS_LOCK_REACHABLE), traced as before its speed-up: every curve the trace
 found then (tests/traces/gough_stewart_ups.csv: up to 8 points spread along each of its
 39 components, in the platform position and the universal joints' angles) is found now,
 as a curve of the same dimension, and every point found now is on the set.
@@ -23,7 +25,7 @@ import numpy as np
 import sympy
 import pytest
 
-from conftest import compile_example
+from conftest import UPS_LOCK_REACHABLE, compile_variant
 from mbsl.numeric import RESIDUAL, NumericSystem
 from mbsl.trace import trace
 
@@ -32,7 +34,7 @@ REFERENCE = Path(__file__).parent / "traces" / "gough_stewart_ups.csv"
 
 @pytest.fixture(scope="module")
 def ups():
-    num = NumericSystem.from_system(compile_example("gough_stewart_ups"))
+    num = NumericSystem.from_system(compile_variant("gough_stewart_ups", *UPS_LOCK_REACHABLE))
     return num, trace(num)
 
 
@@ -89,7 +91,7 @@ def test_legs_keep_only_the_axis_their_equations_use(ups):
     every traced configuration each leg's frame is a rotation whose w points from its
     base joint to the platform's, |B - A| = l."""
     num, result = ups
-    system = compile_example("gough_stewart_ups")
+    system = compile_variant("gough_stewart_ups", *UPS_LOCK_REACHABLE)
     names = set(system.variable_names())
     for i in range(1, 7):
         assert {f"lower{i}_w{a}" for a in "xyz"} <= names

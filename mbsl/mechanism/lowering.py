@@ -303,7 +303,7 @@ class Lowering:
     def distance_ranges(self):
         """Ranges of the prismatic joints of the tree, from their limits and bounds."""
         for j in self.m.joints:
-            if j.kind == "rps":
+            if j.kind == "chain":
                 self.ranges[j.name] = self.given_range(j.name)
                 continue
             if j.kind != "prismatic" or j.name in self.closure_names:
@@ -363,7 +363,7 @@ class Lowering:
                 if held is not None:
                     best = held if best is None else tuple(a.meet(b) for a, b in zip(best, held))
                 continue
-            if j.kind not in ("leg", "rod", "rps"):
+            if j.kind not in ("leg", "rod", "chain"):
                 continue
             for mine, other in ((j.first, j.second), (j.second, j.first)):
                 if self.m.root_of(mine.body) != root or self.m.root_of(other.body) == root:
@@ -371,8 +371,8 @@ class Lowering:
                 other_box = self.box(self.world(other))
                 if other_box is None:
                     continue
-                if j.kind == "rps":
-                    delta = self.rps_delta(j, mine is j.second)
+                if j.kind == "chain":
+                    delta = self.chain_delta(j, mine is j.second)
                     if delta is None:
                         continue
                 else:
@@ -577,7 +577,7 @@ class Lowering:
                                                                       f"{b.name}", b.span))
             self.emit_rotation_variables(b)
         for j in self.m.joints:
-            if j.kind in ("prismatic", "leg", "rps"):
+            if j.kind in ("prismatic", "leg", "chain"):
                 kind = "length" if j.kind == "leg" else "stroke"
                 self.add_var(j.name, self.ranges[j.name], "var",
                              self.joint_origin(self.written(j), f"{kind} of"))
@@ -671,20 +671,25 @@ class Lowering:
                 for axis, a, b in zip(self.axes, p, q):
                     self.eq(b - a, origin, axis, j)
             elif j.kind in ("leg", "rod"):
-                p, q = self.coords(self.world(j.first)), self.coords(self.world(j.second))
                 length = sympy.Symbol(j.name) if j.kind == "leg" else j.length
-                # c² + s² = 1 where an angle's vector is squared whole (the rotary Delta's
-                # arm: la²·(c² + s²) is la²): lower degree, the same zeros and rank on the
-                # configuration space. Not a frame's u·u = 1, u·v = 0: the real CUIK took
-                # the Gough–Stewart's reduced legs 10 % slower (benchmarks/README.md)
-                square = reduce_unit_norms(expand(sum((a - b) ** 2 for a, b in zip(p, q))),
-                                           self.unit_circles(), self.values)
-                self.eq(square - length ** 2, self.distance_origin(j), "distance", j)
-            elif j.kind == "rps":
-                self.rps_equations(j)
+                self.eq(self.distance_square(j) - length ** 2, self.distance_origin(j),
+                        "distance", j)
+            elif j.kind == "chain":
+                self.chain_equations(j)
             elif j.kind == "patch":
                 self.patch_equations(j)
             self.joint_equations(j)
+
+    def distance_square(self, j: Joint):
+        """|second end - first end|², expanded.
+
+        c² + s² = 1 where an angle's vector is squared whole (the rotary Delta's arm:
+        la²·(c² + s²) is la²): lower degree, the same zeros and rank on the configuration
+        space. Not a frame's u·u = 1, u·v = 0: the real CUIK took the Gough–Stewart's
+        reduced legs 10 % slower (benchmarks/README.md)."""
+        p, q = self.coords(self.world(j.first)), self.coords(self.world(j.second))
+        return reduce_unit_norms(expand(sum((a - b) ** 2 for a, b in zip(p, q))),
+                                 self.unit_circles(), self.values)
 
     def emit_rotation_equations(self):
         raise NotImplementedError
@@ -700,12 +705,12 @@ class Lowering:
         """The joint as written, for a joint of the lowered model (reduce)."""
         return j
 
-    def rps_delta(self, j: Joint, second: bool):
+    def chain_delta(self, j: Joint, second: bool):
         """Where a reduced chain's one end lies from the other (an enclosure per axis of
         second end - first end, or its negative where not ``second``), or None."""
         return None
 
-    def rps_equations(self, j: Joint):
+    def chain_equations(self, j: Joint):
         """The equations of a reduced revolute-prismatic-spherical chain (the geometry's)."""
         raise NotImplementedError
 
@@ -727,7 +732,7 @@ class Lowering:
             self.coordinates(p.name, self.world(p.anchor),
                              Origin("mechanism", f"position of point {p.name}", p.span))
         for j in m.joints:
-            if j.kind in ("prismatic", "leg", "rps"):
+            if j.kind in ("prismatic", "leg", "chain"):
                 self.quantities[j.name] = Quantity("distance", sympy.Symbol(j.name), (j.name,))
             if j.kind == "patch":
                 for k in PATCH_PARAMETERS:

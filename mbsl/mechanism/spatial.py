@@ -108,7 +108,8 @@ class Frame:
 
 @dataclass(frozen=True)
 class Chain:
-    """A revolute-prismatic-spherical chain lowered without its two middle bodies.
+    """A revolute- or universal-prismatic-spherical chain lowered without its two middle
+    bodies.
 
     The revolute joint ``r`` turns body ``leg`` about ``axis`` (the same vector in the base
     body's frame and the leg's) through the base's end A; the prismatic joint ``p`` slides
@@ -117,9 +118,20 @@ class Chain:
     the leg's frame, R = R(base) Rot(axis, θ) for some θ: the component along the axis and
     the length are those of m = k + p d, and nothing else constrains B (two equations, no
     angle). θ is determined where m has a part across the axis, which ``reduce`` checks
-    over the stroke's whole range."""
+    over the stroke's whole range.
 
-    joint: Joint  # the joint of the lowered model: kind "rps", base end -- platform end
+    Where ``r`` is a universal joint, R = R(base) Rot(axis, a) Rot(inner, b) with ``axis``
+    its axis on the base's side and ``inner`` the one on the leg's (perpendicular at a = b
+    = 0). With m ⟂ inner for every stroke, Rot(inner, b) m sweeps the great circle of
+    radius |m| through the axis, and turning that about the axis the whole sphere: the
+    length of m is all that constrains B (one equation). Each B - A is reached by two
+    pairs (a, b) and (a + π, π - b), the leg turned half a turn about itself, with the
+    same rank conditions (the map from the angles to the direction is a local
+    diffeomorphism there); not where B - A is along R(base)·axis, the joint's lock, where
+    a is free and the leg can spin about itself: ``reduce`` lowers the chain only where
+    the bounds keep B - A off that line and m(p) off 0."""
+
+    joint: Joint  # the joint of the lowered model: kind "chain", base end -- platform end
     r: Joint
     p: Joint
     b: Joint
@@ -130,6 +142,7 @@ class Chain:
     d: tuple  # the unit slide of the rod's end along the leg, in the leg's frame
     leg_end: tuple  # the revolute's end on the leg, leg frame
     rod_end: tuple  # the spherical's end on the rod, rod frame
+    inner: tuple = ()  # a universal r: its axis on the leg's side, in the leg's frame
 
 
 def _frame_names(prefix: str):
@@ -148,7 +161,10 @@ class SpatialLowering(Lowering):
         joint or the spherical one (the prismatic stroke stays a variable). Its two
         equations (Chain) replace the leg's frame, the revolute's angle and its circle and
         the spherical joint's three closure equations: the same configurations, projected
-        (θ is a function of the others), with the same rank conditions w.r.t. the rest."""
+        (θ is a function of the others), with the same rank conditions w.r.t. the rest.
+        Likewise a universal-prismatic-spherical leg from the ground (the 6-UPS's), its one
+        equation |B - A| = |m| where m stays across the universal's leg-side axis and the
+        bounds keep the joint from its lock (Chain)."""
         self.chains: dict[str, Chain] = {}
         self.removed: dict[str, Chain] = {}  # leg and rod bodies -> their chain
         m = self.m
@@ -188,8 +204,9 @@ class SpatialLowering(Lowering):
         if len(others[0]) != 1 or len(others[1]) != 1:
             return None
         r, b = others[0][0], others[1][0]
-        if r.kind != "revolute" or b.kind != "spherical" or r.names is not None \
-                or {r.name, b.name} & named:
+        if r.kind not in ("revolute", "universal") or b.kind != "spherical" \
+                or r.names is not None \
+                or {r.name, f"{r.name}_1", f"{r.name}_2", b.name} & named:
             return None
         base, leg_end = (r.first, r.second.coords) if r.second.body == leg else \
             (r.second, r.first.coords)
@@ -205,9 +222,12 @@ class SpatialLowering(Lowering):
         else:  # the leg's end is at the rod's plus p·d: the rod's is at the leg's minus it
             slide_from, slide_to, d = p.second.coords, p.first.coords, \
                 tuple(-c for c in p.along)
-        axis = tuple(r.axis or (ZERO, ZERO, ONE))
         k = tuple(expand(a - b + c - e) for a, b, c, e in zip(slide_from, leg_end, rod_end,
                                                             slide_to))
+        if r.kind == "universal":
+            return self._universal_chain(p, r, b, leg, rod, base, plat, k, d, stroke,
+                                         leg_end, rod_end)
+        axis = tuple(r.axis or (ZERO, ZERO, ONE))
         # m(p) = k + p d must have a part across the axis for every stroke in the range
         an, kn, dn = ([self.num(x) for x in v] for v in (axis, k, d))
         kp = [x - sum(u * w for u, w in zip(kn, an)) * a for x, a in zip(kn, an)]
@@ -217,8 +237,41 @@ class SpatialLowering(Lowering):
         t = min(max(t, stroke.lo), stroke.hi)
         if sum((x + t * y) ** 2 for x, y in zip(kp, dp)) < 1e-12:
             return None
-        origin_joint = Joint(p.name, "rps", base, plat, p.span, p.text, along=d, axis=axis)
+        origin_joint = Joint(p.name, "chain", base, plat, p.span, p.text, along=d, axis=axis)
         return Chain(origin_joint, r, p, b, leg, rod, axis, k, d, leg_end, rod_end)
+
+    def _universal_chain(self, p, r, b, leg, rod, base, plat, k, d, stroke, leg_end,
+                         rod_end):
+        """A universal-prismatic-spherical chain (Chain), or None where its one equation
+        would not be exactly the leg: the base is not the ground, m(p) = k + p d has a part
+        along the universal's leg-side axis or vanishes in the stroke's range, or the
+        platform's bounds let B - A reach the line of the base-side axis (the lock)."""
+        if base.body != "ground":
+            return None
+        a1, a2 = (tuple(a) for a in r.axes)
+        # R(leg) = Rot(A1, J1)·Rot(A2, J2) from the ground where the ground is r's first
+        # body, else Rot(A2, -J2)·Rot(A1, -J1): the base-side axis first
+        outer, inner = (a1, a2) if r.first.body == base.body else (a2, a1)
+        on, inn, kn, dn = ([self.num(x) for x in v] for v in (outer, inner, k, d))
+        if abs(dot(kn, inn)) > 1e-12 or abs(dot(dn, inn)) > 1e-12:
+            return None
+        dd = dot(dn, dn)
+        t = min(max(-dot(kn, dn) / dd, stroke.lo), stroke.hi)
+        if sum((x + t * y) ** 2 for x, y in zip(kn, dn)) < 1e-12:
+            return None
+        # the lock: B - A = λ·axis. Where the axis has no part along a world axis and the
+        # platform's bounds keep B's coordinate on it away from A's, B - A is off the line
+        box = [self.given_range(f"{plat.body}.{x}") for x in self.axes]
+        reach = math.sqrt(sum(self.num(c) ** 2 for c in plat.coords))
+        at = [self.num(c) for c in base.coords]
+        if not any(abs(on[i]) < 1e-12 and box[i] is not None
+                   and (box[i].lo - reach - at[i] > 1e-9 or box[i].hi + reach - at[i] < -1e-9)
+                   for i in range(3)):
+            return None
+        origin_joint = Joint(p.name, "chain", base, plat, p.span, p.text, along=d,
+                             axis=outer)
+        return Chain(origin_joint, r, p, b, leg, rod, outer, k, d, leg_end, rod_end,
+                     inner=inner)
 
     def finish(self):
         """A free frame's third axis (w = u x v) that no other equation uses, and no role,
@@ -305,21 +358,27 @@ class SpatialLowering(Lowering):
 
     def written(self, j: Joint) -> Joint:
         chain = getattr(self, "chains", {}).get(j.name)
-        return j if chain is None or j.kind != "rps" else chain.p
+        return j if chain is None or j.kind != "chain" else chain.p
 
     def _slide(self, chain: Chain):
         p = sympy.Symbol(chain.p.name)
         return [kx + p * dx for kx, dx in zip(chain.k, chain.d)]
 
-    def rps_equations(self, j: Joint):
+    def chain_equations(self, j: Joint):
         chain = self.chains[j.name]
         a = self.coords(self.world(j.first))
         b = self.coords(self.world(j.second))
         diff = [q - p for p, q in zip(a, b)]
         m = self._slide(chain)
-        origin = Origin("mechanism", f"leg {chain.r.name}-{chain.p.name}-{chain.b.name} "
-                                     "(revolute, prismatic, spherical): its end's height "
-                                     "along the revolute axis and its length",
+        legs = f"leg {chain.r.name}-{chain.p.name}-{chain.b.name}"
+        if chain.inner:
+            origin = Origin("mechanism", f"{legs} (universal, prismatic, spherical): its "
+                                         "length", chain.p.span)
+            # as a leg joint's distance (distance_square): what CUIK was measured fastest on
+            self.eq(self.distance_square(j) - expand(dot(m, m)), origin, "length")
+            return
+        origin = Origin("mechanism", f"{legs} (revolute, prismatic, spherical): its end's "
+                                     "height along the revolute axis and its length",
                         chain.p.span)
         axis = self.turn(j.first.body, list(chain.axis))
         self.eq(dot(diff, axis) - dot(m, chain.axis), origin, "along the axis")
@@ -355,10 +414,11 @@ class SpatialLowering(Lowering):
                 out += 2 * dot(rotated[i], other)
         return out
 
-    def rps_delta(self, j: Joint, second: bool):
+    def chain_delta(self, j: Joint, second: bool):
         """B - A = R(base) Rot(axis, θ) m(p): where the base keeps a fixed orientation, its
         part along the axis is m·axis and the rest a vector across it of length |m⊥| at most
-        (an enclosure per axis); else a ball of radius |m|."""
+        (an enclosure per axis); else (a turning base, or a universal's leg) a ball of
+        radius |m|."""
         chain = self.chains[j.name]
         stroke = self.ranges.get(j.name) or self.given_range(j.name)
         an = [self.num(x) for x in chain.axis]
@@ -368,7 +428,7 @@ class SpatialLowering(Lowering):
             along = sum(x * y for x, y in zip(mv, an))
             ends.append((along, math.sqrt(sum(x * x for x in mv)),
                          math.sqrt(max(0.0, sum(x * x for x in mv) - along * along))))
-        if self.class_of[j.first.body] in self.fixed:
+        if self.class_of[j.first.body] in self.fixed and not chain.inner:
             lo, hi = min(e[0] for e in ends), max(e[0] for e in ends)
             across = max(e[2] for e in ends)
             out = []
@@ -393,12 +453,36 @@ class SpatialLowering(Lowering):
         w = [dot(col, [q - p for p, q in zip(a, b)]) for col in cols]  # R(base)ᵀ (B - A)
         axis = list(chain.axis)
         m = self._slide(chain)
+        if chain.inner:
+            return self._universal_columns(chain, cols, w, m)
         m_across = [x - dot(m, axis) * ax for x, ax in zip(m, axis)]
         w_across = [x - dot(w, axis) * ax for x, ax in zip(w, axis)]
         n2 = dot(m_across, m_across)
         c = dot(w_across, m_across) / n2
         s = dot(axis, cross(m_across, w_across)) / n2
         return turned_columns(cols, rotation(axis, c, s))
+
+    def _universal_columns(self, chain: Chain, cols, w, m):
+        """R(base)·Rot(o, a)·Rot(n, b) turning m onto w = R(base)ᵀ(B - A), o the base-side
+        axis and n the leg-side one: of the two pairs (a, b), the one with the sine below
+        positive. With m̂ = m/|m| ⟂ n, Rot(n, b) m̂ = cos b m̂ + sin b n × m̂, whose part along
+        o must be ŵ's, γ = o·ŵ: with α = o·m̂, β = o·(n × m̂) (α² + β² = 1), cos b = αγ - βσ
+        and sin b = βγ + ασ for σ = √(1 - γ²), nonzero off the lock (reduce). Then a turns
+        the parts across o, both of length σ, onto each other."""
+        o, n = list(chain.axis), list(chain.inner)
+        size = sympy.sqrt(dot(m, m))
+        mh = [x / size for x in m]
+        wh = [x / sympy.sqrt(dot(w, w)) for x in w]
+        nm = cross(n, mh)
+        alpha, beta, gamma = dot(o, mh), dot(o, nm), dot(o, wh)
+        sigma = sympy.sqrt(1 - gamma ** 2)
+        cb, sb = alpha * gamma - beta * sigma, beta * gamma + alpha * sigma
+        v = [cb * x + sb * y for x, y in zip(mh, nm)]
+        v_across = [x - gamma * ax for x, ax in zip(v, o)]
+        w_across = [x - gamma * ax for x, ax in zip(wh, o)]
+        ca = dot(v_across, w_across) / sigma ** 2
+        sa = dot(o, cross(v_across, w_across)) / sigma ** 2
+        return turned_columns(cols, rotation(o, ca, sa) * rotation(n, cb, sb))
 
     def _removed_point(self, body: str, coords) -> tuple:
         chain = self.removed[body]
@@ -611,13 +695,13 @@ class SpatialLowering(Lowering):
                 bodies = (j.first.body,)
             for b in bodies:
                 self.need_low(self.class_of[b])
-            if j.kind == "rps":
+            if j.kind == "chain":
                 self.need_low(self.class_of[j.first.body])
             if j.kind == "patch":  # R·a·u, R·n·l
                 for b in (j.first.body, j.second.body):
                     if self.rotating(b) is not None:
                         self.need_low(self.class_of[b])
-            if j.kind in ("leg", "rod", "rps"):
+            if j.kind in ("leg", "rod", "chain"):
                 for end in (j.first, j.second):
                     for cls, _ in self.world(end).terms:
                         if cls is not None:
