@@ -214,6 +214,11 @@ class Agreement:
     def boxes_share(self) -> float:
         return float(np.mean(self.box_on)) if len(self.box_on) else 1.0
 
+    def variables_in(self, num, names: dict) -> list:
+        """The compared variables by the system's names (names: system -> boxes')."""
+        back = {names.get(n, n): n for n in num.names}
+        return [back[v] for v in self.variables]
+
 
 def _box_distance(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Max-norm distance of points p to boxes [lo, hi], row by row."""
@@ -345,6 +350,32 @@ def compare(sol: SolutionFile, trace, num, names: dict, sigma: Optional[float] =
                      box_distance, box_curve, far)
 
 
+#: at most this many of the boxes off the traced curves get a Newton run (the farthest)
+SOLVE_LIMIT = 400
+
+
+def solutions_in_boxes(sol: SolutionFile, num, names: dict, rows: np.ndarray,
+                       sigma: float) -> Optional[list]:
+    """For each of the boxes ``rows``, a solution of the system within ``sigma`` of it
+    (max-norm), or None: Newton (numeric.project_many) from the box's centre in all of the
+    system's variables, landing on the system and in its ranges. Where the trace and the
+    boxes disagree this says which side has the solution. None for all where the boxes do
+    not give every variable of the system (another system's boxes)."""
+    from .numeric import project_many
+    try:
+        cols = [sol.names.index(names.get(n, n)) for n in num.names]
+    except ValueError:
+        return None
+    lo, hi = sol.arrays()
+    lo, hi = lo[rows][:, cols], hi[rows][:, cols]
+    out: list = []
+    for k, y in enumerate(project_many(num, (lo + hi) / 2) if len(rows) else []):
+        near = y is not None and float(np.max(
+            np.maximum(lo[k] - y, 0) + np.maximum(y - hi[k], 0), initial=0.0)) <= sigma
+        out.append(y if near else None)
+    return out
+
+
 def _fmt_distance(d: float, far: float) -> str:
     return f"more than {far:.3g}" if not np.isfinite(d) or d > far else f"{d:.3g}"
 
@@ -398,17 +429,35 @@ def report(agreement: Agreement, sol: SolutionFile, trace, num, xy: Sequence[str
             lines.append(f"  ... and {len(worst) - limit} more curves")
     bad = np.flatnonzero(~ag.box_on)
     if len(bad):
-        lines.append("CUIK boxes no traced curve crosses:")
         bad = bad[np.argsort(-np.nan_to_num(ag.box_distance[bad], posinf=1e300),
                              kind="stable")]
-        for k in bad[:limit]:
+        tried = bad[:SOLVE_LIMIT]
+        held = solutions_in_boxes(sol, num, rename, tried, ag.sigma)
+        new = None
+        if held is not None:  # a solution farther than SIGMA from every traced point
+            cmp = [num.index(n) for n in ag.variables_in(num, rename)]
+            points = trace.points[:, cmp]
+            new = [y is not None and (not len(points) or float(np.min(np.max(
+                np.abs(points - y[cmp]), axis=1))) > ag.sigma) for y in held]
+        lines.append("CUIK boxes no traced curve crosses:" if held is None else
+                     f"CUIK boxes no traced curve crosses: {len(bad)}; Newton from the "
+                     f"centre of {'each' if len(tried) == len(bad) else f'the {len(tried)} farthest'}"
+                     f" finds a solution of the system within {ag.sigma:g} of "
+                     f"{sum(y is not None for y in held)}, {sum(new)} of them more than "
+                     f"{ag.sigma:g} from every traced point"
+                     + (" (parts of the set the trace did not reach: more --points, or "
+                        "a smaller --step, may find them)" if any(new) else ""))
+        for i, k in enumerate(bad[:limit]):
             box = sol.boxes[k]
             c = ag.box_curve[k]
             near = f", nearest curve {c + 1} (component {labels[c] + 1})" if c >= 0 else ""
+            mark = "" if held is None else (
+                "; no solution found near it" if held[i] is None else
+                "; a solution in reach, not traced" if new[i] else "; a solution in reach")
             lines.append(f"  box {box.number} (line {box.line}) at "
                          f"{_where(sol, k, box_xy, box_angles)}: "
                          f"{_fmt_distance(ag.box_distance[k], ag.far)} from the traced curves"
-                         + near)
+                         + near + mark)
         if len(bad) > limit:
             lines.append(f"  ... and {len(bad) - limit} more boxes")
     return "\n".join(lines) + "\n"

@@ -59,6 +59,31 @@ def compile_example(name: str, **options):
     return compile_file(str(EXAMPLES / f"{name}.mbs"), Options(**options))
 
 
+def kinematic_phi(system):
+    """Φ of a system (its kinematic, circle and limit rows) over q, as a NumericSystem."""
+    from mbsl.numeric import NumericSystem, phi_indices
+    rows, q = phi_indices(system)
+    return NumericSystem.from_system(system, equations=rows, variables=q)
+
+
+def assert_projected_configurations_solve(full, lean, count: int = 6) -> None:
+    """Configurations of ``full`` (a lowering that keeps more variables), restricted to
+    ``lean``'s variables (all of which it has), solve lean's Φ, whose rows are independent
+    there, and both have the same mobility: lean's zero set is full's, projected."""
+    import numpy as np
+    from mbsl.numeric import assembled_configurations, numeric_rank
+    whole, configs = assembled_configurations(full, count=count)
+    assert len(configs) >= 4
+    phi = kinematic_phi(lean)
+    assert set(phi.names) <= set(whole.names)
+    cols = [whole.names.index(n) for n in phi.names]
+    for x in configs:  # (Φ holds whatever the bounds)
+        y = x[cols]
+        assert np.abs(phi.F(y)).max() < 1e-9
+        assert numeric_rank(phi.J(y)) == phi.m
+    assert whole.n - numeric_rank(whole.J(configs[0])) == phi.n - phi.m
+
+
 #: examples/gough_stewart_ups.mbs with the platform allowed down to z = 0.2, where a leg
 #: can reach its universal joint's lock: the legs keep their joints' angles and frames
 #: (the full universal-prismatic-spherical lowering, 114 variables)

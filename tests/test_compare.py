@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -98,6 +99,45 @@ def test_missing_curves_are_noticed_and_located(traced):
     for ln in lines:
         number = int(ln.split()[1])
         assert sol.boxes[number - 1].hi[j] > 3 - sol.sigma
+    # and they hold solutions the cut trace lacks: Newton from their centres finds them
+    assert all(ln.endswith("; a solution in reach, not traced") for ln in lines)
+    head = [ln for ln in text.splitlines()
+            if ln.startswith("CUIK boxes no traced curve crosses: ")][0]
+    bad, found, new = (int(w) for w in re.findall(
+        r"crosses: (\d+); .* within [\d.]+ of (\d+), (\d+) of them", head)[0])
+    assert bad == round((1 - ag.boxes_share) * len(sol.boxes))
+    assert found >= 0.95 * bad and new > 0 and "the trace did not reach" in head
+
+
+def test_boxes_away_from_the_set_hold_no_solution(traced):
+    """CUIK's boxes moved 0.5 along x: no traced curve crosses most of them, and Newton
+    from their centres does not find a solution within one box size of most."""
+    system, num, result = traced("three_r")
+    sol = _sol("three_r")
+    x = sol.names.index("x")
+    moved = dataclasses.replace(sol, boxes=tuple(dataclasses.replace(
+        b, lo=tuple(v + 0.5 * (i == x) for i, v in enumerate(b.lo)),
+        hi=tuple(v + 0.5 * (i == x) for i, v in enumerate(b.hi))) for b in sol.boxes))
+    ag = compare(moved, result, num, safe_names(system))
+    assert ag.boxes_share < 0.3
+    text = report(ag, moved, result, num, ("x", "y"))
+    head = [ln for ln in text.splitlines()
+            if ln.startswith("CUIK boxes no traced curve crosses: ")][0]
+    bad, found, new = (int(w) for w in re.findall(
+        r"crosses: (\d+); .* within [\d.]+ of (\d+), (\d+) of them", head)[0])
+    assert "the 400 farthest" in head and found < 0.2 * 400
+    assert [ln for ln in text.splitlines() if ln.startswith("  box ")][0].endswith(
+        "; no solution found near it")
+
+
+def test_another_systems_boxes_are_not_solved(traced):
+    """Boxes without every variable of the system: no Newton run, and the report says
+    nothing of solutions."""
+    system, num, result = traced("three_r")
+    sol = _sol("five_bar")
+    ag = compare(sol, result, num, safe_names(system))
+    text = report(ag, sol, result, num, ("x", "y"))
+    assert "CUIK boxes no traced curve crosses:\n" in text and "Newton" not in text
 
 
 def test_another_systems_boxes_disagree(traced):

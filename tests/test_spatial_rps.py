@@ -20,8 +20,9 @@ import numpy as np
 import pytest
 import sympy
 
+from conftest import assert_projected_configurations_solve, kinematic_phi
 from mbsl.driver import compile_text
-from mbsl.numeric import NumericSystem, assembled_configurations, numeric_rank, phi_indices
+from mbsl.numeric import assembled_configurations
 
 ANGLES = (math.pi / 2, 7 * math.pi / 6, 11 * math.pi / 6)
 
@@ -59,11 +60,6 @@ def systems():
     return compile_text(source(False), "rps.mbs"), compile_text(source(True), "rps_named.mbs")
 
 
-def _phi(system):
-    rows, q = phi_indices(system)
-    return NumericSystem.from_system(system, equations=rows, variables=q)
-
-
 def test_the_legs_are_reduced_and_the_named_ones_are_not(systems):
     reduced, named = systems
     names = set(reduced.variable_names())
@@ -72,21 +68,14 @@ def test_the_legs_are_reduced_and_the_named_ones_are_not(systems):
     # the platform's joints are off its u-v plane: its third axis stays, w = u x v
     assert {n for n in names if n.startswith("platform_w")} == {"platform_wx", "platform_wy",
                                                                 "platform_wz"}
-    phi = _phi(reduced)
+    phi = kinematic_phi(reduced)
     assert phi.m == 6 + 6 + 6 and phi.n == 21  # the frame; two per leg; the limits
 
 
 def test_the_named_lowerings_configurations_solve_the_reduced_phi(systems):
     reduced, named = systems
-    full, configs = assembled_configurations(named, count=6)
-    assert len(configs) >= 4
-    phi = _phi(reduced)
-    assert set(phi.names) <= set(full.names)
-    cols = [full.names.index(n) for n in phi.names]
-    for x in configs:
-        y = x[cols]
-        assert np.abs(phi.F(y)).max() < 1e-9
-        assert numeric_rank(phi.J(y)) == phi.m  # independent rows, mobility n - m = 3
+    # independent rows, the same mobility n - m = 3
+    assert_projected_configurations_solve(named, reduced)
 
 
 def test_the_reduced_configurations_close_every_joint_of_the_legs(systems):

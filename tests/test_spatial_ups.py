@@ -24,8 +24,9 @@ import numpy as np
 import pytest
 import sympy
 
+from conftest import assert_projected_configurations_solve, kinematic_phi
 from mbsl.driver import compile_text
-from mbsl.numeric import NumericSystem, assembled_configurations, numeric_rank, phi_indices
+from mbsl.numeric import assembled_configurations
 
 BASE = [(math.cos(a), math.sin(a), 0.0) for a in (-0.26, 0.26, 1.83, 2.36, 3.93, 4.45)]
 PLATFORM = [(0.6 * math.cos(a), 0.6 * math.sin(a), 0.0)
@@ -75,11 +76,6 @@ def systems():
             compile_text(source("platform.z in [0.2, 2]"), "ups_lock.mbs"))
 
 
-def _phi(system):
-    rows, q = phi_indices(system)
-    return NumericSystem.from_system(system, equations=rows, variables=q)
-
-
 def _kept(system) -> set:
     """The legs that keep their universal's angles."""
     names = set(system.variable_names())
@@ -90,7 +86,7 @@ def test_the_legs_are_lengths_only_where_the_lock_is_out_of_reach(systems):
     lean, full = systems
     assert _kept(lean) == set() and _kept(full) == set(range(1, 7))
     assert not {n for n in lean.variable_names() if n.startswith(("lower", "upper"))}
-    phi = _phi(lean)
+    phi = kinematic_phi(lean)
     # the platform's frame (6 rows, w = u x v: its pose is an output), a length per leg
     # and the strokes' limits (2 rows and 2 slack variables each)
     assert phi.m == 6 + 6 + 12 and phi.n == 12 + 6 + 12
@@ -101,16 +97,9 @@ def test_the_legs_are_lengths_only_where_the_lock_is_out_of_reach(systems):
 
 def test_the_full_lowerings_configurations_solve_the_lean_phi(systems):
     lean, full = systems
-    whole, configs = assembled_configurations(full, count=6)
-    assert len(configs) >= 4
-    phi = _phi(lean)
-    assert set(phi.names) <= set(whole.names)
-    cols = [whole.names.index(n) for n in phi.names]
-    for x in configs:  # (Φ holds whatever the bounds; these may be below z = 0.7)
-        y = x[cols]
-        assert np.abs(phi.F(y)).max() < 1e-9
-        assert numeric_rank(phi.J(y)) == phi.m  # independent rows: mobility n - m = 6
-    assert whole.n - numeric_rank(whole.J(configs[0])) == phi.n - phi.m
+    # independent rows, the same mobility n - m = 6 (the configurations may be below the
+    # lean system's z = 0.7: Φ holds whatever the bounds)
+    assert_projected_configurations_solve(full, lean)
 
 
 def test_the_lean_configurations_close_every_joint_of_the_legs(systems):

@@ -711,7 +711,8 @@ class Lowering:
         return None
 
     def chain_equations(self, j: Joint):
-        """The equations of a reduced revolute-prismatic-spherical chain (the geometry's)."""
+        """The equations of a reduced revolute- or universal-prismatic-spherical chain (the
+        geometry's)."""
         raise NotImplementedError
 
     def close_orientation(self, joint: Joint, origin: Origin):
