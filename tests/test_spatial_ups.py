@@ -95,6 +95,22 @@ def test_the_legs_are_lengths_only_where_the_lock_is_out_of_reach(systems):
     assert all("universal, prismatic, spherical" in e.origin.description for e in rows)
 
 
+def test_a_note_says_why_the_legs_keep_their_angles_and_which_bound_lowers_them(systems):
+    lean, full = systems
+    assert not [w for w in lean.warnings if w.severity == "note"]
+    notes = [w for w in full.warnings if w.severity == "note"]
+    assert len(notes) == 1 and notes[0].span.line == source().splitlines().index(
+        next(l for l in source().splitlines() if l.startswith("universal u1:"))) + 1
+    text = notes[0].message
+    assert text.startswith("the legs u1-l1-s1, u2-l2-s2, u3-l3-s3, u4-l4-s4, u5-l5-s5, "
+                           "u6-l6-s6 (universal, prismatic, spherical) keep their")
+    # every platform joint within 0.6 of the platform's origin, every base joint at z = 0
+    # (and none of y: the base joints' y lie within the platform's y bounds)
+    assert "('platform.z' above 0.6)" in text
+    # the bound it names does lower them
+    assert _kept(compile_text(source("platform.z in [0.61, 2]"), "ups.mbs")) == set()
+
+
 def test_the_full_lowerings_configurations_solve_the_lean_phi(systems):
     lean, full = systems
     # independent rows, the same mobility n - m = 6 (the configurations may be below the

@@ -160,6 +160,8 @@ class Lowering:
         # parallelogram's are not of this kind: they are dependent only at the assembled
         # configurations, which `mbslc check` finds numerically.)
         self.implied: list[tuple[str, str]] = []
+        # notes for the user on the formulation chosen (severity "note" diagnostics)
+        self.notes: list = []
 
     # ------------------------------------------------------------- helpers
     def num(self, e: sympy.Expr) -> float:

@@ -43,7 +43,7 @@ from typing import Optional
 import sympy
 
 from ..algebra import expand
-from ..errors import MbslError, Note
+from ..errors import Diagnostic, MbslError, Note
 from ..ir import Angle, Origin, Variable
 from .lowering import ONE, ZERO, Interval, Lowering, Quantity, cross, dot, exact_coords
 from .model import DIRECTIONS, Joint, Model, spanning_tree, unit_vector
@@ -167,6 +167,10 @@ class SpatialLowering(Lowering):
         bounds keep the joint from its lock (Chain)."""
         self.chains: dict[str, Chain] = {}
         self.removed: dict[str, Chain] = {}  # leg and rod bodies -> their chain
+        # universal-prismatic-spherical legs kept whole only for their joint's lock:
+        # (the leg's joints, the universal, the platform's body, {axis: the platform's
+        # bound that would keep the lock out of reach})
+        self.locked: list[tuple] = []
         m = self.m
         named = set(self.mentioned) | {k.split(".")[0] for k in self.required}
         pointed = {p.anchor.body for p in m.points}
@@ -183,6 +187,7 @@ class SpatialLowering(Lowering):
                     self.chains[p.name] = chain
                     self.removed[leg] = self.removed[rod] = chain
                     break
+        self._note_locked_legs()
         if not self.chains:
             return
         gone = {n for c in self.chains.values() for n in (c.r.name, c.b.name)}
@@ -267,11 +272,51 @@ class SpatialLowering(Lowering):
         if not any(abs(on[i]) < 1e-12 and box[i] is not None
                    and (box[i].lo - reach - at[i] > 1e-9 or box[i].hi + reach - at[i] < -1e-9)
                    for i in range(3)):
+            self.locked.append((f"{r.name}-{p.name}-{b.name}", r, plat.body, {
+                self.axes[i]: (at[i] + reach, at[i] - reach) for i in range(3)
+                if abs(on[i]) < 1e-12}))
             return None
         origin_joint = Joint(p.name, "chain", base, plat, p.span, p.text, along=d,
                              axis=outer)
         return Chain(origin_joint, r, p, b, leg, rod, outer, k, d, leg_end, rod_end,
                      inner=inner)
+
+    def _note_locked_legs(self):
+        """One note for the universal-prismatic-spherical legs that keep their joints'
+        angles only because the bounds let a leg reach its universal's lock: which, and a
+        bound within the present ones that would lower them as their lengths."""
+        if not self.locked:
+            return
+        names = [n for n, *_ in self.locked]
+        hints = []
+        for body in sorted({body for _, _, body, _ in self.locked}):
+            wanted: dict = {}
+            for _, _, b, need in self.locked:
+                if b == body:
+                    for axis, (above, below) in need.items():
+                        lo, hi = wanted.get(axis, (-math.inf, math.inf))
+                        wanted[axis] = (max(lo, above), min(hi, below))
+            for axis, (above, below) in sorted(wanted.items()):
+                now = self.given_range(f"{body}.{axis}")
+                if now is None:
+                    continue
+                if now.hi > above:  # room above: z >= 0.7 for the 6-UPS
+                    hints.append(f"'{body}.{axis}' above {above:.6g}")
+                if now.lo < below:
+                    hints.append(f"'{body}.{axis}' below {below:.6g}")
+        many = len(names) > 1
+        self.notes.append(Diagnostic(
+            "note", f"the leg{'s' if many else ''} {', '.join(names)} (universal, prismatic, "
+            f"spherical) keep{'' if many else 's'} {'their' if many else 'its'} universal "
+            f"joint{'s' if many else ''}' angles and frame{'s' if many else ''}: the bounds let "
+            "a leg lie along its joint's axis on the ground's side, where the joint locks and the leg can "
+            "spin about itself. "
+            + (f"A bound that keeps the leg{'s' if many else ''} off that line ("
+               + " or ".join(hints) + f") lowers {'each' if many else 'it'} as its length "
+               "alone, with far fewer variables (docs/mechanisms.md)" if hints else
+               "A bound on the platform's position that keeps every leg off that line "
+               "lowers each as its length alone (docs/mechanisms.md)"),
+            self.locked[0][1].span))
 
     def finish(self):
         """A free frame's third axis (w = u x v) that no other equation uses, and no role,

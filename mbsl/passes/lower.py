@@ -371,6 +371,7 @@ class _Lowerer:
         self.mech_equations = list(low.equations)
         self.mechanism = Mechanism(model, dict(low.quantities), low.class_angle_names(),
                                    low.drawing, tuple(low.implied), low.locate)
+        self.warnings.extend(low.notes)
         used = set()
         for st in self.program.statements:
             if isinstance(st, (S.EqStmt, S.LimitStmt, S.SectionItem)):
