@@ -655,15 +655,25 @@ def trace_curve(num: NumericSystem, x0: np.ndarray, h: float, traced: _Traced,
     return np.array(points), [why_f, why_b]
 
 
+#: a third singular value of J below this share of the largest at a crossing: a second
+#: crossing within a step (branch_seeds)
+THIRD = 1e-2
+
+
 def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> list:
     """Points on the other branches through a crossing just after x (walking along t).
 
     Near a simple crossing the Jacobian has a second small singular value; its right
     singular vector v, with t, spans the tangents of both branches. Predict at distances
-    3h, 6h and 12h from the crossing in directions of that plane, and project by Newton."""
+    3h, 6h and 12h from the crossing in directions of that plane, and project by Newton.
+    Where a third singular value is small too (below THIRD of the largest: two crossings
+    closer than a step, which the sign of det [J; t] does not see apart), its vector
+    spans a third branch's tangent with t, and those directions are tried as well: on the
+    3-RPS a circle of multipliers crosses a joint-limit curve 0.008 from where an arc of
+    interior singularities leaves it."""
     y = correct(num, x + 0.5 * h * t, t)
     centre = y if y is not None else x
-    _, _, vt = np.linalg.svd(num.J(centre), full_matrices=True)
+    _, s, vt = np.linalg.svd(num.J(centre), full_matrices=True)
     basis = vt[-2:]
     v = basis.T @ (basis @ t)
     v = basis[0] - (basis[0] @ t) * t if np.linalg.norm(v) < 1e-12 else \
@@ -672,11 +682,20 @@ def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> 
     if np.linalg.norm(v) < 1e-9:
         return []
     v = v / np.linalg.norm(v)
+    across = [v]
+    # vt's rows beyond J's rows are null directions; s[k] belongs to vt[k]
+    n_null = num.n - len(s)
+    if num.n >= 3 and len(s) >= 2 and s[-2] < THIRD * s[0]:
+        w = vt[-3] if n_null == 1 else None
+        if w is not None:
+            w = w - (w @ t) * t - (w @ v) * v
+            if np.linalg.norm(w) > 1e-9:
+                across.append(w / np.linalg.norm(w))
     # at 3h, and at 6h and 12h too: where the branches meet at a small angle, the points
     # 3h out on the other one are within h of the curve walked, and the caller drops them
     # (the 3-RPS lost two short curves so, which a chance seed had found)
-    starts = [centre + sgn * r * h * (np.cos(angle) * t + np.sin(angle) * v)
-              for r in (3, 6, 12) for angle in np.linspace(0, np.pi, 7)[1:-1]
+    starts = [centre + sgn * r * h * (np.cos(angle) * t + np.sin(angle) * u)
+              for u in across for r in (3, 6, 12) for angle in np.linspace(0, np.pi, 7)[1:-1]
               for sgn in (1.0, -1.0)]
     with np.errstate(all="ignore"):  # Newton from all of them at once
         polished = newton_polish_many(num, np.array(starts), 10)

@@ -105,3 +105,34 @@ def test_from_one_point_of_a_wrist_circle_the_crossings_lead_to_every_circle(num
     pieces = follow(num, x, 0.05, _Traced(num.n))
     uncovered = _uncovered(num, np.vstack(pieces))
     assert all(share == 0 for share in uncovered.values()), uncovered
+
+
+# ------------------------------------------- two crossings closer than a step (3-RPS)
+#: a point of the 3-RPS's arc of interior singularities (stroke 2 from its limit 2 down
+#: to 1.8, c_p2 from 0 to 0.68) that the trace missed before branch_seeds looked along a
+#: third small singular direction: CUIK's boxes held it (`trace --compare` found it by
+#: Newton from a box's centre; `follow` from there walks the arc). The arc leaves the
+#: limit curve p2 = 2 where a circle of multipliers crosses that curve 0.008 away, two
+#: crossings within one step
+RPS_ARC_POINT = {
+    "P_x": 0.0784984301518421, "P_y": 0.492843406939498, "P_z": 1.0,
+    "platform_ux": -0.983798285208797, "platform_uy": -0.156996860303685,
+    "platform_uz": -0.0865616536060588, "platform_vx": -0.156996860303684,
+    "platform_vy": 0.987575342549195, "platform_vz": -0.00685044842521792,
+    "p1": 0.996664442932227, "p2": 1.93128508724758, "p3": 1.66382156370785,
+    "c_p1": 0.941224824270221, "s_p1": -0.337780742757031, "c_p2": 0.418145386505827,
+    "s_p2": 0.908380116330104, "c_p3": 0.83400155972185, "s_p3": 0.551762084943794,
+    "xi1": 0.0183318469727136, "xi2": -0.036019623200268, "xi3": -0.395536182639208,
+    "xi4": 0.53194205393443, "xi5": -0.0231874710372718, "xi6": 0.548092694129545,
+    "xi7": 0.0112763653366624, "xi8": 0.507686285336409, "xi9": 0.0118122269334669,
+    "xi10": 0.0, "xi11": 0.0, "xi12": 0.0, "xi13": 0.0, "xi14": 0.0, "xi15": 0.0}
+
+
+def test_two_crossings_within_a_step_lead_to_both_branches():
+    from conftest import compile_example
+    rps = NumericSystem.from_system(compile_example("three_rps"))
+    x = np.array([RPS_ARC_POINT[n] for n in rps.names])
+    assert rps.residual(x) < 1e-12 and rps.inside(x)  # a point of the set
+    result = trace(rps, 200, 0.05, 0)
+    nearest = np.min(np.max(np.abs(result.points - x), axis=1))
+    assert nearest < 0.05, f"the arc through the point is not traced ({nearest:.3f} away)"
