@@ -214,11 +214,6 @@ class Agreement:
     def boxes_share(self) -> float:
         return float(np.mean(self.box_on)) if len(self.box_on) else 1.0
 
-    def variables_in(self, num, names: dict) -> list:
-        """The compared variables by the system's names (names: system -> boxes')."""
-        back = {names.get(n, n): n for n in num.names}
-        return [back[v] for v in self.variables]
-
 
 def _box_distance(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Max-norm distance of points p to boxes [lo, hi], row by row."""
@@ -368,12 +363,9 @@ def solutions_in_boxes(sol: SolutionFile, num, names: dict, rows: np.ndarray,
         return None
     lo, hi = sol.arrays()
     lo, hi = lo[rows][:, cols], hi[rows][:, cols]
-    out: list = []
-    for k, y in enumerate(project_many(num, (lo + hi) / 2) if len(rows) else []):
-        near = y is not None and float(np.max(
-            np.maximum(lo[k] - y, 0) + np.maximum(y - hi[k], 0), initial=0.0)) <= sigma
-        out.append(y if near else None)
-    return out
+    landed = project_many(num, (lo + hi) / 2) if len(rows) else []
+    return [y if y is not None and _box_distance(y, lo[k], hi[k]) <= sigma else None
+            for k, y in enumerate(landed)]
 
 
 def _fmt_distance(d: float, far: float) -> str:
@@ -435,7 +427,7 @@ def report(agreement: Agreement, sol: SolutionFile, trace, num, xy: Sequence[str
         held = solutions_in_boxes(sol, num, rename, tried, ag.sigma)
         new = None
         if held is not None:  # a solution farther than SIGMA from every traced point
-            cmp = [num.index(n) for n in ag.variables_in(num, rename)]
+            cmp = [i for i, _ in compared_variables(sol, num, rename)]
             points = trace.points[:, cmp]
             new = [y is not None and (not len(points) or float(np.min(np.max(
                 np.abs(points - y[cmp]), axis=1))) > ag.sigma) for y in held]

@@ -683,14 +683,12 @@ def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> 
         return []
     v = v / np.linalg.norm(v)
     across = [v]
-    # vt's rows beyond J's rows are null directions; s[k] belongs to vt[k]
-    n_null = num.n - len(s)
-    if num.n >= 3 and len(s) >= 2 and s[-2] < THIRD * s[0]:
-        w = vt[-3] if n_null == 1 else None
-        if w is not None:
-            w = w - (w @ t) * t - (w @ v) * v
-            if np.linalg.norm(w) > 1e-9:
-                across.append(w / np.linalg.norm(w))
+    # s[k] belongs to vt[k]: with one null direction (J of n - 1 rows), vt[-3] is the
+    # third smallest singular value's, s[-2]
+    if len(s) == num.n - 1 >= 2 and s[-2] < THIRD * s[0]:
+        w = vt[-3] - (vt[-3] @ t) * t - (vt[-3] @ v) * v
+        if np.linalg.norm(w) > 1e-9:
+            across.append(w / np.linalg.norm(w))
     # at 3h, and at 6h and 12h too: where the branches meet at a small angle, the points
     # 3h out on the other one are within h of the curve walked, and the caller drops them
     # (the 3-RPS lost two short curves so, which a chance seed had found)

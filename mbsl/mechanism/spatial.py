@@ -237,10 +237,7 @@ class SpatialLowering(Lowering):
         an, kn, dn = ([self.num(x) for x in v] for v in (axis, k, d))
         kp = [x - sum(u * w for u, w in zip(kn, an)) * a for x, a in zip(kn, an)]
         dp = [x - sum(u * w for u, w in zip(dn, an)) * a for x, a in zip(dn, an)]
-        dd = sum(x * x for x in dp)
-        t = 0.0 if dd < 1e-12 else -sum(x * y for x, y in zip(kp, dp)) / dd
-        t = min(max(t, stroke.lo), stroke.hi)
-        if sum((x + t * y) ** 2 for x, y in zip(kp, dp)) < 1e-12:
+        if _least_square(kp, dp, stroke) < 1e-12:
             return None
         origin_joint = Joint(p.name, "chain", base, plat, p.span, p.text, along=d, axis=axis)
         return Chain(origin_joint, r, p, b, leg, rod, axis, k, d, leg_end, rod_end)
@@ -260,9 +257,7 @@ class SpatialLowering(Lowering):
         on, inn, kn, dn = ([self.num(x) for x in v] for v in (outer, inner, k, d))
         if abs(dot(kn, inn)) > 1e-12 or abs(dot(dn, inn)) > 1e-12:
             return None
-        dd = dot(dn, dn)
-        t = min(max(-dot(kn, dn) / dd, stroke.lo), stroke.hi)
-        if sum((x + t * y) ** 2 for x, y in zip(kn, dn)) < 1e-12:
+        if _least_square(kn, dn, stroke) < 1e-12:
             return None
         # the lock: B - A = λ·axis. Where the axis has no part along a world axis and the
         # platform's bounds keep B's coordinate on it away from A's, B - A is off the line
@@ -509,8 +504,8 @@ class SpatialLowering(Lowering):
 
     def _universal_columns(self, chain: Chain, cols, w, m):
         """R(base)·Rot(o, a)·Rot(n, b) turning m onto w = R(base)ᵀ(B - A), o the base-side
-        axis and n the leg-side one: of the two pairs (a, b), the one with the sine below
-        positive. With m̂ = m/|m| ⟂ n, Rot(n, b) m̂ = cos b m̂ + sin b n × m̂, whose part along
+        axis and n the leg-side one: of the two pairs (a, b), the one with σ > 0 below.
+        With m̂ = m/|m| ⟂ n, Rot(n, b) m̂ = cos b m̂ + sin b n × m̂, whose part along
         o must be ŵ's, γ = o·ŵ: with α = o·m̂, β = o·(n × m̂) (α² + β² = 1), cos b = αγ - βσ
         and sin b = βγ + ασ for σ = √(1 - γ²), nonzero off the lock (reduce). Then a turns
         the parts across o, both of length σ, onto each other."""
@@ -1053,6 +1048,14 @@ def _parallel(a, b) -> int:
     if any(abs(float(x)) > 1e-12 for x in c) or any(sympy.simplify(x) != 0 for x in c):
         return 0
     return 1 if float(dot(a, b)) > 0 else -1
+
+
+def _least_square(k, d, stroke: Interval) -> float:
+    """The least |k + p d|² over the strokes p of the range (numbers: k, d vectors)."""
+    dd = dot(d, d)
+    t = 0.0 if dd < 1e-12 else -dot(k, d) / dd
+    t = min(max(t, stroke.lo), stroke.hi)
+    return sum((x + t * y) ** 2 for x, y in zip(k, d))
 
 
 def _layer_columns(f: Frame, anchor_cols) -> list:
