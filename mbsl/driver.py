@@ -9,7 +9,7 @@ from typing import Optional
 from .errors import MbslError, Note
 from .frontend.mbs import append_sections, check_file_size, decode, parse, parse_sections
 from .ir import System
-from .passes import PIPELINE, Options, run_pipeline
+from .passes import Options, apply_pipeline, run_pipeline
 
 #: The input formats: ``--from`` names, and the file extensions that choose them.
 FRONTENDS = ("mbs", "cuik", "urdf", "world")
@@ -94,10 +94,7 @@ def compile_text(text: str, file: str = "<input>", options: Options = Options(),
         system = _cuik_roles(system, options, file)
         if options.sections:
             system = _cuik_sections(system, options.sections)
-        for _name, fn, enabled in PIPELINE:
-            if enabled(options):
-                system = fn(system)
-        return system
+        return apply_pipeline(system, options)
     return run_pipeline(append_sections(parse(text, file), options.sections), options)
 
 

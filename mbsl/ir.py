@@ -104,10 +104,12 @@ EQUATION_KINDS = {
     "circle": "angle circle",
     "limit_def": "definition of a limited quantity",
     "limit_slack": "joint limit as an equation",
+    "limit_face": "joint limit at a bound (a face system of --faces)",
     "rank": "rank condition",
     "norm": "normalization",
     "aux": "auxiliary product",
     "section": "section (cuts the singularity set; not part of Phi)",
+    "limit_range": "range of a limit not at a bound (a face system; not part of Phi)",
 }
 
 
@@ -172,6 +174,10 @@ class System:
     # conditions are written, then appended by the sections pass
     sections: tuple[Equation, ...] = ()
     mechanism: Optional[object] = None  # the mbsl.mechanism.Mechanism this system was derived from
+    # --faces (passes/faces.py): a face system's limits at a bound (() for the interior;
+    # None for a system that is not a face), and the whole system's face systems
+    face: Optional[tuple[str, ...]] = None
+    faces: tuple["System", ...] = ()
     warnings: tuple[Diagnostic, ...] = ()
     passes: tuple[str, ...] = field(default=())  # names of the passes applied, in order
 

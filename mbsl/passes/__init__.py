@@ -13,6 +13,11 @@ the syntax tree). The order is constrained as follows:
 - ``sections`` last: a section cuts the singularity set, so it comes after
   the rank conditions and is never differentiated (mechanisms spec, section 4).
 
+With ``--faces``, ``faces`` takes the system where ``limits`` would (its limits
+not yet equations) and splits it into one system per set of limits at a bound;
+each goes through the passes after ``limits``, and the whole system, compiled
+as without the option, carries them (``System.faces``).
+
 Target-specific passes (the cuik target's split of single monomials) run
 after these, from the target registry.
 """
@@ -22,7 +27,7 @@ from __future__ import annotations
 from typing import Callable
 
 from ..ir import System
-from . import angles, limits, lower, rank, sections, simplify
+from . import angles, faces, limits, lower, rank, sections, simplify
 from .lower import Options
 
 PIPELINE: list[tuple[str, Callable[[System], System], Callable[[Options], bool]]] = [
@@ -35,8 +40,23 @@ PIPELINE: list[tuple[str, Callable[[System], System], Callable[[Options], bool]]
 
 
 def run_pipeline(program, options: Options = Options()) -> System:
-    system = lower.run(program, options)
-    for _name, fn, enabled in PIPELINE:
+    return apply_pipeline(lower.run(program, options), options)
+
+
+def apply_pipeline(system: System, options: Options = Options()) -> System:
+    """The passes after ``lower``, for every front end."""
+    family = ()
+    for k, (name, fn, enabled) in enumerate(PIPELINE):
+        if name == "limits" and options.faces:
+            family = tuple(_rest(face.system.replace(face=face.at), PIPELINE[k + 1:], options)
+                           for face in faces.split(system))
+        if enabled(options):
+            system = fn(system)
+    return system.replace(faces=family) if family else system
+
+
+def _rest(system: System, passes, options: Options) -> System:
+    for _name, fn, enabled in passes:
         if enabled(options):
             system = fn(system)
     return system

@@ -49,6 +49,8 @@ class Options:
     # 'output A, B' / 'input A, B' statements at its end would be
     outputs: tuple[str, ...] = ()
     inputs: tuple[str, ...] = ()
+    # --faces: also build one system per set of limits at a bound (passes/faces.py)
+    faces: bool = False
 
 
 @dataclass

@@ -247,10 +247,12 @@ _BLOCK_TITLES = {
     "circle": "angle circles c^2 + s^2 = 1",
     "limit_def": "joint limits as equations",
     "limit_slack": "joint limits as equations",
+    "limit_face": "joint limits at a bound (this face of the limits)",
     "rank": "rank conditions dPhi_z^T xi = 0, one per z variable",
     "norm": "normalization xi^T xi = 1",
     "aux": "auxiliary products (CUIK refuses one monomial of degree >= 3 in 2+ variables)",
     "section": "sections: cut the singularity set (not part of Phi, no multiplier)",
+    "limit_range": "ranges of the limits not at a bound (not part of Phi, no multiplier)",
 }
 
 
@@ -308,7 +310,7 @@ def _equation_groups(system: System, printer: CuikPrinter):
     phi_index = {}
     k = 0
     for i, e in enumerate(system.equations):
-        if e.kind not in ("rank", "norm", "aux", "section"):
+        if e.kind not in ("rank", "norm", "aux", "section", "limit_range"):
             k += 1
             phi_index[i] = k
     # CUIK reads [SYSTEM EQS], [COORD EQS], [DUMMY EQS] in this order, each once:

@@ -1,0 +1,182 @@
+"""--faces (passes/faces.py): one system per set of joint limits at a bound.
+
+The union of the face systems' solution sets is the singularity set of the
+whole system, projected on the configuration variables. Checked numerically
+both ways: every traced point of a face system, completed with the whole
+system's slacks and a null vector of its dPhi_z^T, solves the whole system;
+every traced point of the whole system, completed the same way, solves the
+face system of the limits it has at a bound.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy
+
+from mbsl.driver import compile_file
+from mbsl.errors import MbslError
+from mbsl.numeric import NumericSystem
+from mbsl.passes import Options
+from mbsl.trace import trace
+
+from conftest import EXAMPLES
+
+
+def _limit_values(whole, values: dict) -> dict:
+    """The slack variables of the whole system's limits at a configuration."""
+    out = {}
+    consts = {s: float(v) for s, v in whole.constant_values().items()}
+    for lim in whole.limits:
+        if lim.kind == "distance":
+            m = float((lim.lo + lim.hi) / 2)
+            h = float((lim.hi - lim.lo) / 2)
+            s = min(1.0, max(-1.0, (values[lim.variable] - m) / h))
+            out[lim.sin_name] = s
+            out[lim.cos_name] = math.sqrt(max(0.0, 1 - s * s))
+        else:
+            definition = next(e for e in whole.equations
+                              if e.kind == "limit_def" and e.origin == lim.origin)
+            cr = sympy.Symbol(lim.cos_name)
+            poly = cr - definition.expr  # the definition is cr - cos(theta - mu) = 0
+            env = dict(consts)
+            env.update({sympy.Symbol(k): v for k, v in values.items()})
+            value = float(poly.xreplace(env))
+            out[lim.cos_name] = value
+            alpha = float((lim.hi - lim.lo) / 2)
+            out[lim.sin_name] = math.sqrt(max(0.0, value - math.cos(alpha)))
+    return out
+
+
+def _completed_residual(system, values: dict) -> float:
+    """The largest residual of system at values completed with its multipliers: a unit
+    null vector of dPhi_z^T (the rows that have a multiplier), xi1 >= 0."""
+    known = {k: v for k, v in values.items() if k in system.variable_names()}
+    rank = system.rank
+    xi_names = [n for n, _ in rank.multipliers] if rank is not None else []
+    others = [n for n in system.variable_names() if n not in xi_names]
+    missing = [n for n in others if n not in known]
+    assert not missing, missing
+    if xi_names:
+        rows = [row for _, row in rank.multipliers]
+        phi = NumericSystem.from_system(system, equations=rows, variables=others)
+        x = np.array([known[n] for n in others])
+        cols = [others.index(n) for n in rank.z if n in others]
+        m = phi.J(x)[:, cols]
+        u, _, _ = np.linalg.svd(m)
+        xi = u[:, -1] if m.shape[0] <= m.shape[1] else u[:, m.shape[1]]
+        if xi[0] < 0:
+            xi = -xi
+        known.update(dict(zip(xi_names, xi)))
+    whole = NumericSystem.from_system(system)
+    point = np.array([known[n] for n in whole.names])
+    inside = np.all(point >= whole.lo - 1e-9) and np.all(point <= whole.hi + 1e-9)
+    return float(np.abs(whole.F(point)).max()) if inside else math.inf
+
+
+def _points(system, seeds=200):
+    num = NumericSystem.from_system(system)
+    result = trace(num, n_seeds=seeds, step=0.1, seed=0)
+    pts = [row for piece in result.pieces for row in piece]
+    return num.names, (pts if len(pts) < 50 else pts[::7])
+
+
+def _face_of(faces, at: set):
+    """The face system whose set holds a point with the limits `at` at a bound."""
+    for f in faces:
+        if set(f.face) == at:
+            return f
+    # left out: inside a face whose every configuration is singular
+    return next(f for f in faces if f.rank is None and set(f.face) < at)
+
+
+def _at_bound(whole, values: dict) -> set:
+    return {lim.label for lim in whole.limits if abs(values[lim.cos_name if lim.kind ==
+            "distance" else lim.sin_name]) < 1e-6}
+
+
+#: example -> traced points expected at least (the slider-crank's set is 2 points)
+CASES = {"three_rps": 20, "three_r": 20, "slider_crank_joints": 2}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def family(request):
+    whole = compile_file(str(EXAMPLES / f"{request.param}.mbs"), Options(faces=True))
+    return whole, CASES[request.param]
+
+
+def test_face_points_solve_the_whole_system(family):
+    whole, least = family
+    checked = 0
+    for face in whole.faces:
+        names, points = _points(face, seeds=60)
+        for x in points:
+            values = dict(zip(names, x))
+            values.update(_limit_values(whole, values))
+            assert _completed_residual(whole, values) < 1e-7, (face.name, values)
+            checked += 1
+    assert checked >= least
+
+
+def test_whole_points_solve_their_face_system(family):
+    whole, least = family
+    names, points = _points(whole)
+    assert len(points) >= least
+    used = set()
+    for x in points:
+        values = dict(zip(names, x))
+        face = _face_of(whole.faces, _at_bound(whole, values))
+        used.add(face.name)
+        assert _completed_residual(face, values) < 1e-7, (face.name, values)
+    assert len(used) >= 2  # the interior and at least one face
+
+
+def test_the_faces_of_the_3rps():
+    whole = compile_file(str(EXAMPLES / "three_rps.mbs"), Options(faces=True))
+    # the strokes are of interest: a stroke at a bound makes its whole face singular,
+    # and the faces with two strokes at a bound lie in those of one
+    assert [(f.name, f.rank is not None) for f in whole.faces] == [
+        ("three_rps_interior", True), ("three_rps_at_p1", False), ("three_rps_at_p2", False),
+        ("three_rps_at_p3", False)]
+    interior = whole.faces[0]
+    assert (interior.n_equations, interior.n_variables) == (20, 21)
+    assert {v.name for v in interior.variables} & {"c_p1", "s_p1"} == set()
+    assert (interior.variable("p1").lo, interior.variable("p1").hi) == (
+        sympy.Rational(1, 2), 2)
+    at_p1 = whole.faces[1]
+    face_row = next(e for e in at_p1.equations if e.kind == "limit_face")
+    assert sympy.expand(face_row.expr - (sympy.Symbol("p1") - sympy.Rational(1, 2))
+                        * (sympy.Symbol("p1") - 2)) == 0
+    # the whole system is the one compiled without --faces
+    assert whole.equations == compile_file(str(EXAMPLES / "three_rps.mbs")).equations
+
+
+def test_angle_limits_keep_their_range_off_the_face():
+    whole = compile_file(str(EXAMPLES / "three_r.mbs"), Options(faces=True))
+    assert len(whole.faces) == 8  # every set of the three limits: all in z
+    at1 = next(f for f in whole.faces if f.face == ("lim1",))
+    kinds = [e.kind for e in at1.equations]
+    # the other two limits' cr = cos(...) and cr = t^2 + cos(alpha) come after the rank
+    # conditions, like sections: never differentiated
+    assert kinds.count("limit_range") == 4 and kinds.count("limit_face") == 1
+    assert kinds.index("limit_range") > kinds.index("norm")
+    assert {n for n, _ in at1.rank.multipliers}.isdisjoint({"cr2", "t2", "cr3", "t3"})
+
+
+def test_no_limits_is_an_error():
+    with pytest.raises(MbslError, match="no joint limits|has none"):
+        compile_file(str(EXAMPLES / "four_bar.mbs"), Options(faces=True))
+
+
+def test_a_distance_off_its_bounds_keeps_the_limit_as_its_range():
+    from mbsl.driver import compile_text
+    text = ("mechanism slide\nvar x in [-3, 3], l in [0, 5]\nangle a as (c, s)\n"
+            "eq x = l*c\nlimit l in [1, 2]\noutput x\nsingular wrt outputs\n")
+    whole = compile_text(text, "slide.mbs", Options(faces=True))
+    interior, at_l = whole.faces
+    # without the slack equations l = 1.5 + 0.5*s, only the range keeps l in [1, 2]
+    assert (interior.variable("l").lo, interior.variable("l").hi) == (1, 2)
+    assert (at_l.name, at_l.face) == ("slide_at_l", ("l",))
+    assert (at_l.variable("l").lo, at_l.variable("l").hi) == (0, 5)
