@@ -43,6 +43,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # mbsl from the checkout this script lives in
 
@@ -193,11 +195,72 @@ def solve_once(binary: str, folder: Path, name: str, cuik: str, param: str,
 
 
 def measure(sol, traced) -> tuple[float, float, int]:
+    system, num, result = traced
+    if not sol.boxes:  # CUIK found no solution (its file then names no variable)
+        return (0.0 if len(result.points) else 1.0), 1.0, len(result.points)
+    from mbsl.boxes import compare
+    from mbsl.targets.cuik import safe_names
+    agreement = compare(sol, result, num, safe_names(system))
+    return agreement.points_share, agreement.boxes_share, len(result.points)
+
+
+def face_systems(path: Path, sigma: float) -> list[tuple[str, str, str, int]]:
+    """(name, .cuik text, .param text, variables) of each face system of --faces."""
+    from mbsl.driver import compile_file
+    from mbsl.passes import Options
+    from mbsl.targets import TARGETS, TargetOptions, prepare
+    from mbsl.targets.cuik import render_param
+    whole = compile_file(str(path), Options(faces=True))
+    target = TARGETS["cuik"]
+    opts = TargetOptions(sigma=sigma, source_name=path.name)
+    return [(f.name, target.render(prepare(f, target), opts), render_param(f, opts),
+             f.n_variables) for f in whole.faces]
+
+
+def run_faces(label: str, binary: str, folder: Path, faces, traced, repeat: int,
+              keep: Optional[Path], limit: Optional[float] = None) -> list[Outcome]:
+    """Each run solves every face system in turn; its CPU time and boxes are the sums, and
+    its completeness that of all the faces' boxes against the whole system's trace (a
+    traced point is on the boxes if it is within SIGMA of a box of any face, compared in
+    the configuration variables that face shares with the whole system)."""
     from mbsl.boxes import compare
     from mbsl.targets.cuik import safe_names
     system, num, result = traced
-    agreement = compare(sol, result, num, safe_names(system))
-    return agreement.points_share, agreement.boxes_share, len(result.points)
+    names = safe_names(system)
+    n_var = max(n for *_, n in faces)
+    out = []
+    for k in range(repeat):
+        cpu, boxes, on_curve = 0.0, 0, []
+        nearest = np.full(len(result.points), np.inf)
+        sigma = None
+        for name, cuik, param, _ in faces:
+            sol, written = solve_once(binary, folder, name, cuik, param, keep, limit)
+            if sol is None:
+                print(f"  {label} run {k + 1}: {name} unfinished, stopped after {limit:g} s "
+                      f"with {written} boxes", file=sys.stderr, flush=True)
+                out.append(Outcome(None, boxes + written, float("nan"), float("nan"), 0,
+                                   n_var))
+                return out
+            if not sol.complete or sol.statistics is None or sol.statistics.user_time is None:
+                sys.exit(f"{name}: CUIK's solution file has no statistics (interrupted?)")
+            cpu += sol.statistics.user_time
+            boxes += len(sol.boxes)
+            print(f"    {name}: {sol.statistics.user_time:.1f} s CPU, {len(sol.boxes)} boxes",
+                  file=sys.stderr, flush=True)
+            if sol.boxes:
+                agreement = compare(sol, result, num, names)
+                sigma = agreement.sigma
+                nearest = np.minimum(nearest, agreement.point_distance)
+                on_curve.extend(agreement.box_on)
+        share = float(np.mean(nearest <= sigma)) if sigma is not None and len(nearest) \
+            else float(not len(nearest))
+        boxes_share = float(np.mean(on_curve)) if on_curve else 1.0
+        out.append(Outcome(cpu, boxes, share, boxes_share, len(result.points), n_var))
+        print(f"  {label} run {k + 1}: {cpu:.1f} s CPU in {len(faces)} systems, {boxes} "
+              f"boxes, {100 * share:.2f} % of {len(result.points)} traced points on the "
+              f"boxes, {100 * boxes_share:.2f} % of the boxes on the curves", file=sys.stderr,
+              flush=True)
+    return out
 
 
 def run_system(label: str, binary: str, folder: Path, cuik: str, param: str, n_var: int,
@@ -260,6 +323,10 @@ def main() -> int:
     p.add_argument("--limit", type=float, default=None, metavar="SECONDS",
                    help="stop a run after this many wall seconds and report it unfinished "
                    "(default: each case's own, most have none)")
+    p.add_argument("--faces", action="store_true",
+                   help="also solve each case's mechanism system split by its joint limits "
+                   "(mbslc --faces: one system per set of limits at a bound) and give the "
+                   "sums over its systems, against the whole system's trace")
     p.add_argument("--keep", type=Path, default=None, metavar="DIR",
                    help="copy every run's .cuik, .param, .sol and .log into DIR")
     args = p.parse_args()
@@ -316,6 +383,17 @@ def main() -> int:
                          f"{fmt(rows[0])} | {ratio} |")
             lines.append(f"| | twin `{case.twin.relative_to(ROOT)}` | {sigma:g} | {fmt(rows[1])} "
                          "| |")
+            from mbsl.driver import compile_file
+            if args.faces and compile_file(str(case.derived)).limits:
+                faces = face_systems(case.derived, sigma)
+                limit = args.limit if args.limit is not None else case.limit
+                row = median_row("faces", run_faces(
+                    f"{case.name}_faces", binary, folder, faces, traces.get(case.derived),
+                    args.repeat, args.keep, limit), limit)
+                ratio = (f"x{row['cpu'] / rows[1]['cpu']:.2f}" if row["cpu"] is not None
+                         and rows[1]["cpu"] else "—")
+                lines.append(f"| | mbslc --faces ({len(faces)} systems; variables: the "
+                             f"largest) | {sigma:g} | {fmt(row)} | {ratio} |")
         for label, system, traced in files:
             sigma = args.sigma if args.sigma is not None else 0.05
             if system.suffix == ".mbs":

@@ -270,6 +270,11 @@ def compile_parser() -> argparse.ArgumentParser:
                         "the boxes CUIK returns)")
     p.add_argument("--fragment", action="store_true",
                    help="latex target: only the body, to \\input into a paper")
+    p.add_argument("--faces", action="store_true",
+                   help="cuik target: write one system per set of joint limits at a bound "
+                        "into the folder -o DIR (NAME_interior.cuik, NAME_at_L.cuik, ...); "
+                        "their solution sets together are the singularity set, and CUIK "
+                        "finishes them sooner than the whole system (docs/cli.md)")
     p.add_argument("--version", action="version", version=f"mbslc {__version__}")
     p.epilog += ("\nother commands:\n  mbslc check FILE      report counts and warnings, write nothing\n"
                  "  mbslc trace FILE -o F.png   trace the solution set numerically and draw it\n"
@@ -1082,7 +1087,8 @@ def _compile(args, reporter: _Reporter):
         raise
     options = Options(wrt=args.wrt, simplify=args.simplify, sections=tuple(args.section),
                       outputs=tuple(getattr(args, "outputs", ())),
-                      inputs=tuple(getattr(args, "inputs", ())))
+                      inputs=tuple(getattr(args, "inputs", ())),
+                      faces=getattr(args, "faces", False))
     return compile_source(reporter, text, args.file, options, args.frontend, args.base,
                           args.tip)
 
@@ -1107,6 +1113,8 @@ def write_atomic(path: str, text: str) -> None:
 
 def _run_compile(args, reporter: _Reporter) -> int:
     from .targets import TARGETS, TargetOptions, prepare
+    if args.faces:
+        return _run_compile_faces(args, reporter)
     if args.param and (args.target != "cuik" or not args.output.endswith(".cuik")):
         raise MbslError("--param needs --target cuik and -o NAME.cuik: CUIK reads NAME.param "
                         "beside NAME.cuik")
@@ -1140,6 +1148,48 @@ def _run_compile(args, reporter: _Reporter) -> int:
             write_atomic(path, content)
     except OSError as exc:
         raise MbslError(f"cannot write the output: {exc.strerror} ({exc.filename or ''})") from None
+    return 0
+
+
+def _run_compile_faces(args, reporter: _Reporter) -> int:
+    """--faces: each face system of the limits as NAME.cuik (and NAME.param) in a folder."""
+    from .targets import TARGETS, TargetOptions, prepare
+    from .targets.cuik import render_param
+    if args.target != "cuik":
+        raise MbslError(f"--faces writes CUIK systems; it needs --target cuik, not "
+                        f"--target {args.target}")
+    folder = args.output
+    if folder == "-" or (os.path.exists(folder) and not os.path.isdir(folder)):
+        raise MbslError("--faces writes one file per face: -o names the folder for them"
+                        + (f" ('{folder}' is a file)" if folder != "-" else ""))
+    parent = os.path.dirname(os.path.abspath(folder))
+    if not os.path.isdir(parent):
+        raise MbslError(f"cannot write into '{folder}': the folder {parent} does not exist")
+    _check_sigma(args.sigma)
+    system = _compile(args, reporter)
+    for w in system.warnings:
+        reporter.show(w)
+    target = TARGETS["cuik"]
+    opts = TargetOptions(sigma=args.sigma, source_name=os.path.basename(args.file))
+    outputs = []
+    for face in system.faces:
+        stem = os.path.join(folder, face.name)
+        outputs.append((stem + ".cuik", target.render(prepare(face, target), opts), face))
+        if args.param:
+            outputs.append((stem + ".param", render_param(face, opts), None))
+    try:
+        os.makedirs(folder, exist_ok=True)
+        for path, content, _ in outputs:
+            write_atomic(path, content)
+    except OSError as exc:
+        raise MbslError(f"cannot write the output: {exc.strerror} ({exc.filename or ''})") from None
+    for path, _, face in outputs:
+        if face is not None:
+            at = ", ".join(text for _, text in face.face) if face.face else "none"
+            how = "every configuration singular" if face.rank is None and system.rank \
+                else f"expected dimension {face.expected_dimension}"
+            sys.stdout.write(f"{path}: limits at a bound: {at}; {face.n_equations} equations "
+                             f"in {face.n_variables} variables; {how}\n")
     return 0
 
 

@@ -174,9 +174,10 @@ class System:
     # conditions are written, then appended by the sections pass
     sections: tuple[Equation, ...] = ()
     mechanism: Optional[object] = None  # the mbsl.mechanism.Mechanism this system was derived from
-    # --faces (passes/faces.py): a face system's limits at a bound (() for the interior;
-    # None for a system that is not a face), and the whole system's face systems
-    face: Optional[tuple[str, ...]] = None
+    # --faces (passes/faces.py): a face system's limits at a bound, (tag, text) as
+    # ("p1_hi", "p1 = 2") (() for the interior; None for a system that is not a face),
+    # and the whole system's face systems
+    face: Optional[tuple[tuple[str, str], ...]] = None
     faces: tuple["System", ...] = ()
     warnings: tuple[Diagnostic, ...] = ()
     passes: tuple[str, ...] = field(default=())  # names of the passes applied, in order

@@ -83,18 +83,28 @@ def _points(system, seeds=200):
     return num.names, (pts if len(pts) < 50 else pts[::7])
 
 
+def _tags(face) -> set:
+    return {tag for tag, _ in face.face}
+
+
 def _face_of(faces, at: set):
     """The face system whose set holds a point with the limits `at` at a bound."""
     for f in faces:
-        if set(f.face) == at:
+        if _tags(f) == at:
             return f
     # left out: inside a face whose every configuration is singular
-    return next(f for f in faces if f.rank is None and set(f.face) < at)
+    return next(f for f in faces if f.rank is None and _tags(f) < at)
 
 
 def _at_bound(whole, values: dict) -> set:
-    return {lim.label for lim in whole.limits if abs(values[lim.cos_name if lim.kind ==
-            "distance" else lim.sin_name]) < 1e-6}
+    """LABEL_lo / LABEL_hi for a distance limit at a bound, LABEL for an angle limit."""
+    out = set()
+    for lim in whole.limits:
+        if lim.kind == "distance" and abs(values[lim.cos_name]) < 1e-6:
+            out.add(f"{lim.label}_{'lo' if values[lim.sin_name] < 0 else 'hi'}")
+        elif lim.kind == "angle" and abs(values[lim.sin_name]) < 1e-6:
+            out.add(lim.label)
+    return out
 
 
 #: example -> traced points expected at least (the slider-crank's set is 2 points)
@@ -137,18 +147,23 @@ def test_the_faces_of_the_3rps():
     whole = compile_file(str(EXAMPLES / "three_rps.mbs"), Options(faces=True))
     # the strokes are of interest: a stroke at a bound makes its whole face singular,
     # and the faces with two strokes at a bound lie in those of one
-    assert [(f.name, f.rank is not None) for f in whole.faces] == [
-        ("three_rps_interior", True), ("three_rps_at_p1", False), ("three_rps_at_p2", False),
-        ("three_rps_at_p3", False)]
+    assert [(f.name, f.face, f.rank is not None) for f in whole.faces] == [
+        ("three_rps_interior", (), True),
+        ("three_rps_at_p1_lo", (("p1_lo", "p1 = 0.5"),), False),
+        ("three_rps_at_p1_hi", (("p1_hi", "p1 = 2"),), False),
+        ("three_rps_at_p2_lo", (("p2_lo", "p2 = 0.5"),), False),
+        ("three_rps_at_p2_hi", (("p2_hi", "p2 = 2"),), False),
+        ("three_rps_at_p3_lo", (("p3_lo", "p3 = 0.5"),), False),
+        ("three_rps_at_p3_hi", (("p3_hi", "p3 = 2"),), False)]
     interior = whole.faces[0]
     assert (interior.n_equations, interior.n_variables) == (20, 21)
     assert {v.name for v in interior.variables} & {"c_p1", "s_p1"} == set()
     assert (interior.variable("p1").lo, interior.variable("p1").hi) == (
         sympy.Rational(1, 2), 2)
-    at_p1 = whole.faces[1]
-    face_row = next(e for e in at_p1.equations if e.kind == "limit_face")
-    assert sympy.expand(face_row.expr - (sympy.Symbol("p1") - sympy.Rational(1, 2))
-                        * (sympy.Symbol("p1") - 2)) == 0
+    face_rows = [next(e.expr for e in f.equations if e.kind == "limit_face")
+                 for f in whole.faces[1:3]]
+    p1 = sympy.Symbol("p1")
+    assert face_rows == [p1 - sympy.Rational(1, 2), p1 - 2]
     # the whole system is the one compiled without --faces
     assert whole.equations == compile_file(str(EXAMPLES / "three_rps.mbs")).equations
 
@@ -156,7 +171,8 @@ def test_the_faces_of_the_3rps():
 def test_angle_limits_keep_their_range_off_the_face():
     whole = compile_file(str(EXAMPLES / "three_r.mbs"), Options(faces=True))
     assert len(whole.faces) == 8  # every set of the three limits: all in z
-    at1 = next(f for f in whole.faces if f.face == ("lim1",))
+    at1 = next(f for f in whole.faces if _tags(f) == {"lim1"})
+    assert at1.face == (("lim1", "g1 = -pi/3 or pi/3"),)
     kinds = [e.kind for e in at1.equations]
     # the other two limits' cr = cos(...) and cr = t^2 + cos(alpha) come after the rank
     # conditions, like sections: never differentiated
@@ -175,8 +191,8 @@ def test_a_distance_off_its_bounds_keeps_the_limit_as_its_range():
     text = ("mechanism slide\nvar x in [-3, 3], l in [0, 5]\nangle a as (c, s)\n"
             "eq x = l*c\nlimit l in [1, 2]\noutput x\nsingular wrt outputs\n")
     whole = compile_text(text, "slide.mbs", Options(faces=True))
-    interior, at_l = whole.faces
+    interior, at_lo, at_hi = whole.faces
     # without the slack equations l = 1.5 + 0.5*s, only the range keeps l in [1, 2]
     assert (interior.variable("l").lo, interior.variable("l").hi) == (1, 2)
-    assert (at_l.name, at_l.face) == ("slide_at_l", ("l",))
-    assert (at_l.variable("l").lo, at_l.variable("l").hi) == (0, 5)
+    assert (at_hi.name, at_hi.face) == ("slide_at_l_hi", (("l_hi", "l = 2"),))
+    assert (at_lo.variable("l").lo, at_lo.variable("l").hi) == (0, 5)

@@ -48,7 +48,7 @@ def apply_pipeline(system: System, options: Options = Options()) -> System:
     family = ()
     for k, (name, fn, enabled) in enumerate(PIPELINE):
         if name == "limits" and options.faces:
-            family = tuple(_rest(face.system.replace(face=face.at), PIPELINE[k + 1:], options)
+            family = tuple(_rest(face.system, PIPELINE[k + 1:], options)
                            for face in faces.split(system))
         if enabled(options):
             system = fn(system)

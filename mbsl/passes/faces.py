@@ -25,9 +25,11 @@ point of one with more limits at a bound is still singular: more rows keep
 a dependence). Each face system is smaller than the whole, and has no
 slack variables on its own face:
 
-- a distance limit at a bound is ``(l - a)(l - b) = 0``, regular at both
-  (its derivative is ±(b - a)); an angle limit's ``cos(θ - μ) = cos α``
-  holds at θ = μ ± α, the two ends, as the slack form's t = 0 does;
+- a distance limit at a bound is ``l = a`` in one system and ``l = b`` in
+  another (CUIK substitutes the value; the product ``(l - a)(l - b) = 0``,
+  expanded, it called inconsistent on the slider-crank); an angle limit's
+  ``cos(θ - μ) = cos α`` holds at θ = μ ± α, the two ends, as the slack
+  form's t = 0 does, and is one system;
 - a limit not at a bound keeps its range: a distance variable its range
   [a, b]; an angle its two equations cr = cos(θ - μ), cr = t² + cos α,
   appended like a section (not differentiated, no multiplier), since a
@@ -38,7 +40,8 @@ slack variables on its own face:
   contain it (A and more limits) are then inside its set and are left out.
 
 Each system is named after its face: ``NAME_interior`` (no limit at a
-bound), ``NAME_at_L1_L2`` (the limits labelled L1 and L2 at a bound).
+bound), ``NAME_at_p1_hi_L2`` (distance limit p1 at its upper bound, angle
+limit L2 at either of its bounds).
 """
 
 from __future__ import annotations
@@ -61,16 +64,16 @@ MAX_LIMITS = 10
 class Face:
     """One set of limits at a bound and the system whose solutions lie on it."""
 
-    at: tuple[str, ...]  # labels of the limits at a bound, in source order
+    tags: tuple[str, ...]  # the limits at a bound: LABEL_lo, LABEL_hi (distance), LABEL (angle)
     system: System  # before the rank conditions (the rest of the pipeline makes them)
     rank_conditions: bool  # False: every configuration of the face is singular
 
 
-def _distance_face(lim) -> Equation:
+def _distance_face(lim, side: str) -> Equation:
     l = sympy.Symbol(lim.variable)
-    return Equation(expand((l - lim.lo) * (l - lim.hi)), "limit_face", lim.origin,
-                    note=f"{lim.variable} at a bound: ({lim.variable} - a)*({lim.variable} - b)"
-                         " = 0")
+    bound = lim.lo if side == "lo" else lim.hi
+    return Equation(l - bound, "limit_face", lim.origin,
+                    note=f"{lim.variable} at its {'lower' if side == 'lo' else 'upper'} bound")
 
 
 def _limited_cosine(system: System, lim) -> sympy.Expr:
@@ -123,6 +126,28 @@ def _narrowed(variables, lim) -> list[Variable]:
     return out
 
 
+def _choices(system: System, lim):
+    """A limit's ways of being at a bound: (tag, description, face equation)."""
+    if lim.kind == "distance":
+        return [(f"{lim.label}_{side}", f"{lim.subject} = {_text(bound)}",
+                 _distance_face(lim, side)) for side, bound in (("lo", lim.lo), ("hi", lim.hi))]
+    return [(lim.label, f"{lim.subject} = {_text(lim.lo)} or {_text(lim.hi)}",
+             _angle_face(system, lim))]
+
+
+def _text(value: sympy.Expr) -> str:
+    """A bound as a person wrote it: 0.5 rather than 1/2, pi/3 as pi/3."""
+    if value.is_Rational and not value.is_Integer:
+        q = int(value.q)
+        while q % 2 == 0:
+            q //= 2
+        while q % 5 == 0:
+            q //= 5
+        if q == 1:
+            return repr(float(value))
+    return sympy.sstr(value)
+
+
 def split(system: System) -> tuple[Face, ...]:
     """The face systems of a system whose limits are not yet equations (after ``angles``)."""
     limits = system.limits
@@ -130,39 +155,43 @@ def split(system: System) -> tuple[Face, ...]:
         raise MbslError("--faces splits the system by its joint limits, and it has none",
                         file=system.file)
     if len(limits) > MAX_LIMITS:
-        raise MbslError(f"--faces: {len(limits)} joint limits make 2^{len(limits)} faces; "
-                        f"at most {MAX_LIMITS} limits are split", file=system.file)
-    faces_eq = {lim.label: (_distance_face(lim) if lim.kind == "distance"
-                            else _angle_face(system, lim)) for lim in limits}
+        raise MbslError(f"--faces: {len(limits)} joint limits make up to 3^{len(limits)} "
+                        f"faces; at most {MAX_LIMITS} limits are split", file=system.file)
+    choices = {lim.label: _choices(system, lim) for lim in limits}
     # a limit whose face row has no z entry makes its whole face singular
-    whole = {lab for lab, e in faces_eq.items()
-             if system.wrt is not None and not _in_z(system, e.expr)}
+    whole = {lim.label for lim in limits
+             if system.wrt is not None and not _in_z(system, choices[lim.label][0][2].expr)}
     out = []
     for size in range(len(limits) + 1):
         for chosen in itertools.combinations(limits, size):
-            at = tuple(lim.label for lim in chosen)
-            # a face with two whole-face limits, or one and more, lies in a smaller face's set
-            if len(whole & set(at)) and any(set(f.at) < set(at) and not f.rank_conditions
-                                            for f in out):
-                continue
-            variables = list(system.variables)
-            equations = list(system.equations)
-            after = []  # range constraints of the limits not at a bound, like sections
-            for lim in limits:
-                if lim in chosen:
-                    equations.append(faces_eq[lim.label])
-                elif lim.kind == "distance":
-                    variables = _narrowed(variables, lim)
-                else:
-                    vs, es = _angle_range(system, lim)
-                    variables.extend(vs)
-                    after.extend(es)
-            rank_conditions = system.wrt is not None and not (whole & set(at))
-            name = f"{system.name}_at_{'_'.join(at)}" if at else f"{system.name}_interior"
-            face = system.replace(
-                name=name, variables=tuple(variables), equations=tuple(equations), limits=(),
-                wrt=system.wrt if rank_conditions else None,
-                sections=tuple(after) + system.sections,
-                passes=system.passes + ("faces",))
-            out.append(Face(at, face, rank_conditions))
+            for picks in itertools.product(*(choices[lim.label] for lim in chosen)):
+                tags = tuple(tag for tag, _, _ in picks)
+                # inside the set of a smaller face whose every configuration is singular
+                if any(not f.rank_conditions and set(f.tags) < set(tags) for f in out):
+                    continue
+                out.append(_face(system, chosen, picks, whole))
     return tuple(out)
+
+
+def _face(system: System, chosen, picks, whole) -> Face:
+    variables = list(system.variables)
+    equations = list(system.equations)
+    after = []  # range constraints of the limits not at a bound, like sections
+    for lim in system.limits:
+        if lim in chosen:
+            equations.append(picks[chosen.index(lim)][2])
+        elif lim.kind == "distance":
+            variables = _narrowed(variables, lim)
+        else:
+            vs, es = _angle_range(system, lim)
+            variables.extend(vs)
+            after.extend(es)
+    tags = tuple(tag for tag, _, _ in picks)
+    rank_conditions = system.wrt is not None and not (whole & {lim.label for lim in chosen})
+    name = f"{system.name}_at_{'_'.join(tags)}" if tags else f"{system.name}_interior"
+    face = system.replace(
+        name=name, variables=tuple(variables), equations=tuple(equations), limits=(),
+        wrt=system.wrt if rank_conditions else None,
+        sections=tuple(after) + system.sections, face=tuple((t, d) for t, d, _ in picks),
+        passes=system.passes + ("faces",))
+    return Face(tags, face, rank_conditions)

@@ -368,6 +368,9 @@ def render(system: System, options: TargetOptions) -> str:
         n_variables=system.n_variables,
         dimension=system.expected_dimension,
         wrt=", ".join(system.wrt) if system.wrt is not None else None,
+        face=None if system.face is None else (
+            "limits at a bound: " + ", ".join(text for _, text in system.face) if system.face
+            else "no limit at a bound (the interior)"),
         inequalities=inequalities,
         renamed=renamed,
         eliminated=[(v, sympy.sstr(e)) for v, e in system.eliminated],
