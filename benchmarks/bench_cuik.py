@@ -241,6 +241,10 @@ def run_faces(label: str, binary: str, folder: Path, faces, traced, repeat: int,
                 out.append(Outcome(None, boxes + written, float("nan"), float("nan"), 0,
                                    n_var))
                 return out
+            if sol.inconsistent:  # CUIK's simplification found no solution: no time taken
+                print(f"    {name}: no solution (CUIK: inconsistent system)", file=sys.stderr,
+                      flush=True)
+                continue
             if not sol.complete or sol.statistics is None or sol.statistics.user_time is None:
                 sys.exit(f"{name}: CUIK's solution file has no statistics (interrupted?)")
             cpu += sol.statistics.user_time

@@ -166,6 +166,9 @@ def draw_boxes(sol: SolutionFile, xy: tuple[str, str], title: str, fmt: str,
 def summary(sol: SolutionFile, named: bool = True) -> str:
     """One line: the boxes, SIGMA, the statistics (named: after the system's name)."""
     n = len(sol.boxes)
+    if sol.inconsistent:
+        return ((f"{sol.name}: " if named else "") + "no solution: CUIK found the system "
+                "inconsistent before any box (INCONSISTENT INPUT CUIK SYSTEM)")
     text = ((f"{sol.name}: " if named else "")
             + f"{n} solution box{'es' if n != 1 else ''} in {len(sol.names)} variables")
     if sol.sigma is not None:

@@ -230,3 +230,21 @@ def test_cli_sol_errors(mbslc, tmp_path):
     assert code == 1 and "picture format" in err
     code, _, err = mbslc("sol", str(tmp_path / "missing.sol"))
     assert code == 2 and "no such file" in err
+
+
+def test_an_inconsistent_system_is_no_solution(mbslc):
+    # tests/sol/slider_crank_joints_at_stroke_hi.*: the slider-crank's face system at its
+    # stroke's upper bound 4.5 (mbslc --faces), beyond the crank and rod's reach r + L = 4;
+    # the real CUIK's simplification found it inconsistent and wrote no box, no statistics
+    sol, _ = read_file(str(BROKEN / "slider_crank_joints_at_stroke_hi.sol"))
+    assert sol.inconsistent and sol.complete and sol.boxes == ()
+    assert sol.statistics.solution_boxes == 0 and sol.statistics.user_time is None
+    assert sol.sigma == 0.05
+    code, out, _ = mbslc("sol", str(BROKEN / "slider_crank_joints_at_stroke_hi.sol"))
+    assert code == 0 and "no solution: CUIK found the system inconsistent" in out
+    # anything between the solutions line and the end banner is an error, located
+    text = (BROKEN / "slider_crank_joints_at_stroke_hi.sol").read_text()
+    broken = text.replace("END OF THE SOLUTION FILE", "1 (err:0 tm:0):{ 1 s[4.5,4.5] }\n"
+                          "END OF THE SOLUTION FILE")
+    err = _error(broken)
+    assert "inconsistent" in err.diagnostic.message and err.diagnostic.span.line > 100

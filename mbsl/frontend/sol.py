@@ -16,7 +16,9 @@ writes it (tests/cuik-solutions/README.md):
 - ``STATITISTICS FOR Cuik:`` (CUIK's spelling; ``STATISTICS`` is accepted
   too): volumes, ``User time in process``, ``N processed boxes``, ``N
   solution boxes``, ``N empty boxes``, ``N bisected boxes``, ``N Errors``;
-  then the banner ``END OF THE SOLUTION FILE``.
+  then the banner ``END OF THE SOLUTION FILE``; where CUIK's simplification
+  finds the system has no solution it writes ``INCONSISTENT INPUT CUIK
+  SYSTEM`` before the solutions line, and no box and no statistics follow.
 
 The header and the statistics are line-oriented and the echoed system is
 free text (any .cuik file, comments included), so there is no grammar for
@@ -56,6 +58,9 @@ _INTERVAL_RE = re.compile(r"\s*(" + _NAME + r")\[\s*(" + _NUMBER + r")\s*,\s*(" 
 _SOLUTIONS_RE = re.compile(r"^\s*SOLUTIONS\b(.*)$")
 _STATS_RE = re.compile(r"^\s*STATI?TISTICS FOR\b")
 _END_RE = re.compile(r"^\s*END OF THE SOLUTION FILE\s*$")
+#: what CUIK writes instead of boxes and statistics when its simplification finds the
+#: system has no solution
+_INCONSISTENT_RE = re.compile(r"^\s*INCONSISTENT INPUT CUIK SYSTEM\s*$")
 _PARAM_RE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(\S(?:.*\S)?)\s*$")
 _FLAG_RE = re.compile(r"^%\s*([A-Za-z][A-Za-z0-9 _-]*?)\s*:\s*(\S.*?)\s*$")
 
@@ -119,6 +124,8 @@ class SolutionFile:
     simplified_text: str = ""  # CUIK's simplified system, as echoed
     statistics: Optional[Statistics] = None  # None for a partial file
     complete: bool = True  # False: the file ends early (read with partial=True)
+    # CUIK found the system inconsistent before any box: no solution (and no CPU time)
+    inconsistent: bool = False
 
     @property
     def name(self) -> str:
@@ -354,6 +361,9 @@ def parse(text: str, file: str = "<input>", partial: bool = False) -> SolutionFi
                         "truncated, or not a CUIK solution file", src.end_span())
 
     header = _header(src, lines[:sol_i])
+    inconsistent_i = _find_line(lines[:sol_i], _INCONSISTENT_RE)
+    if inconsistent_i is not None:
+        return _inconsistent(src, lines, sol_i, inconsistent_i, file, header, partial)
 
     stats_i = _find_line(lines, _STATS_RE, sol_i + 1)
     region_start = lines[sol_i][0] + len(lines[sol_i][1])
@@ -385,6 +395,26 @@ def parse(text: str, file: str = "<input>", partial: bool = False) -> SolutionFi
     return SolutionFile(file=file, names=names, boxes=tuple(boxes),
                         statistics=statistics if complete else None, complete=complete,
                         **header)
+
+
+def _inconsistent(src: _Text, lines, sol_i: int, at: int, file: str, header: dict,
+                  partial: bool) -> SolutionFile:
+    """CUIK's simplification found the system has no solution ('INCONSISTENT INPUT CUIK
+    SYSTEM'): no box and no statistics, the solutions line then the end banner."""
+    end_i = _find_line(lines, _END_RE, sol_i + 1)
+    rest = [ln for _, ln in lines[sol_i + 1:end_i if end_i is not None else len(lines)]
+            if ln.strip()]
+    if rest:
+        start = next(off for off, ln in lines[sol_i + 1:] if ln.strip())
+        raise MbslError(f"CUIK reported the system inconsistent, yet the file goes on after "
+                        f"its solutions line: found {_what(src.text, start + len(rest[0]) - len(rest[0].lstrip()))}",
+                        src.span(start))
+    if end_i is None and not partial:
+        raise MbslError("the file ends before 'END OF THE SOLUTION FILE': truncated",
+                        src.end_span())
+    stats = Statistics(solution_boxes=0, span=src.span(lines[at][0]))
+    return SolutionFile(file=file, names=(), boxes=(), statistics=stats, complete=True,
+                        inconsistent=True, **header)
 
 
 def _header(src: _Text, lines) -> dict:
