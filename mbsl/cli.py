@@ -440,6 +440,10 @@ def solve_parser() -> argparse.ArgumentParser:
                         "finer and slower")
     p.add_argument("--cuik", metavar="PATH",
                    help=f"the cuik binary (default: ${_solve().ENV_VAR}, else 'cuik' on PATH)")
+    p.add_argument("--faces", action="store_true",
+                   help="solve one system per set of joint limits at a bound (as mbslc "
+                        "--faces writes them), in turn, and draw all their boxes: the same "
+                        "set, often much sooner (docs/cli.md)")
     p.add_argument("--keep", metavar="DIR",
                    help="keep NAME.cuik, NAME.param, NAME.sol and NAME.log (the solver's "
                         "output) in DIR (created if missing); by default they live in a "
@@ -933,8 +937,9 @@ class _Progress:
     """The solver's progress on stderr: one line rewritten on a terminal, else a line every
     ten seconds."""
 
-    def __init__(self, enabled: bool, stream=None):
+    def __init__(self, enabled: bool, stream=None, label: str = ""):
         self.stream = stream or sys.stderr
+        self.label = label  # mbslc solve --faces: the face system's name
         self.enabled = enabled
         self.tty = self.stream.isatty()
         self.last = -1e9
@@ -943,7 +948,8 @@ class _Progress:
     def __call__(self, seconds: float, boxes: int) -> None:
         if not self.enabled:
             return
-        text = f"cuik: {seconds:.1f} s, {boxes} solution box{'es' if boxes != 1 else ''} so far"
+        text = (f"cuik{' ' + self.label if self.label else ''}: {seconds:.1f} s, {boxes} solution "
+                f"box{'es' if boxes != 1 else ''} so far")
         if self.tty:
             self.stream.write("\r\033[K" + text)
             self.shown = True
@@ -976,66 +982,96 @@ def _run_solve(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
     for w in system.warnings:
         reporter.show(w)
     from .targets.cuik import safe_names, solver_inputs
-    name = _safe_stem(args.file)
-    inputs = solver_inputs(system, name, args.sigma, os.path.basename(args.file))
+    stem = _safe_stem(args.file)
+    # with --faces, one system per face of the limits, solved in turn
+    runs = [(f, f.name) for f in system.faces] if args.faces else [(system, stem)]
     folder = tempfile.mkdtemp(prefix="mbslc-solve-")
     keep_folder = False
     try:
-        for file, text in inputs.items():
-            write_atomic(os.path.join(folder, file), text)
-        progress = _Progress(not args.quiet)
-        try:
-            outcome = solve.run(binary, folder, name, progress)
-        finally:
-            progress.close()
-        if not outcome.interrupted and outcome.returncode != 0:
-            keep_folder = True
-            tail = solve.log_tail(outcome.log)
-            raise MbslError(f"{binary} exited with status {outcome.returncode} after "
-                            f"{outcome.seconds:.1f} s; the files are kept in {folder}"
-                            + (f"; the end of its output:\n{tail}" if tail else ""))
-        if not os.path.exists(outcome.sol):
-            if not outcome.interrupted:
+        done = []  # (system, name, outcome, sol path)
+        for part, name in runs:
+            for file, text in solver_inputs(part, name, args.sigma,
+                                            os.path.basename(args.file)).items():
+                write_atomic(os.path.join(folder, file), text)
+            progress = _Progress(not args.quiet, label=name if args.faces else "")
+            try:
+                outcome = solve.run(binary, folder, name, progress)
+            finally:
+                progress.close()
+            if not outcome.interrupted and outcome.returncode != 0:
                 keep_folder = True
-                raise MbslError(f"{binary} wrote no {name}.sol; the files are kept in {folder}")
-            sys.stdout.write(f"{system.name}: interrupted after {outcome.seconds:.1f} s, before "
-                             "the solver wrote its solution file: nothing to keep\n")
-            return 130
+                tail = solve.log_tail(outcome.log)
+                raise MbslError(f"{binary} exited with status {outcome.returncode} after "
+                                f"{outcome.seconds:.1f} s; the files are kept in {folder}"
+                                + (f"; the end of its output:\n{tail}" if tail else ""))
+            if not os.path.exists(outcome.sol):
+                if not outcome.interrupted:
+                    keep_folder = True
+                    raise MbslError(f"{binary} wrote no {name}.sol; the files are kept in "
+                                    f"{folder}")
+                if not done:
+                    sys.stdout.write(f"{system.name}: interrupted after {outcome.seconds:.1f} "
+                                     "s, before the solver wrote its solution file: nothing "
+                                     "to keep\n")
+                    return 130
+                break
+            done.append((part, name, outcome, outcome.sol))
+            if outcome.interrupted:  # Ctrl-C: the next faces are not started
+                break
+        interrupted = any(o.interrupted for _, _, o, _ in done) or len(done) < len(runs)
+        seconds = sum(o.seconds for _, _, o, _ in done)
         kept = []
         if args.keep is not None:
             os.makedirs(args.keep, exist_ok=True)
-            for file in (name + ".cuik", name + ".param", name + ".sol", name + ".log"):
-                with open(os.path.join(folder, file), "rb") as f:
-                    _write_bytes_atomic(os.path.join(args.keep, file), f.read())
-            sol_path = os.path.join(args.keep, name + ".sol")
+            for k, (part, name, outcome, _) in enumerate(done):
+                for file in (name + ".cuik", name + ".param", name + ".sol", name + ".log"):
+                    with open(os.path.join(folder, file), "rb") as f:
+                        _write_bytes_atomic(os.path.join(args.keep, file), f.read())
+                done[k] = (part, name, outcome, os.path.join(args.keep, name + ".sol"))
             kept.append(args.keep)
-        else:
-            sol_path = outcome.sol
-            if outcome.interrupted:  # keep what the solver found
-                keep_folder = True
-                kept.append(folder)
+        elif interrupted:  # keep what the solver found
+            keep_folder = True
+            kept.append(folder)
         try:
-            sol = _read_sol(sol_path, reporter, partial=outcome.interrupted)
+            sols = [_read_sol(path, reporter, partial=outcome.interrupted)
+                    for _, _, outcome, path in done]
         except MbslError:
             if args.keep is None:
                 keep_folder = True
             raise
+        if args.faces:
+            from .frontend.sol import merged
+            sol = merged(sols, system.name)
+        else:
+            (sol,) = sols
         angles = {a.name: (a.cos, a.sin) for a in system.angles}
         preferred = _angle_items(angles, list(system.outputs))
         rename = safe_names(system)
-        if outcome.interrupted:
-            prefix = (f"{system.name}: cuik interrupted after {outcome.seconds:.1f} s, the "
-                      f"boxes so far kept in {sol_path} (read it with mbslc sol --partial): ")
+        where = (f"{done[0][3]}" if not args.faces else
+                 f"{os.path.dirname(done[0][3])} (one .sol per face)")
+        if interrupted:
+            prefix = (f"{system.name}: cuik interrupted after {seconds:.1f} s, the boxes so "
+                      f"far kept in {where} (read it with mbslc sol --partial): ")
         else:
-            prefix = f"{system.name}: cuik finished in {outcome.seconds:.1f} s"
+            prefix = f"{system.name}: cuik finished in {seconds:.1f} s"
             if kept:
-                prefix += f" (kept {name}.cuik, .param, .sol, .log in {kept[0]})"
+                files = "the faces' " if args.faces else f"{stem}."
+                prefix += f" (kept {files}cuik, .param, .sol, .log in {kept[0]})"
             prefix += ": "
+        if args.faces:
+            prefix += f"{len(done)} of {len(runs)} face systems (" + "; ".join(
+                f"{_face_text(part)}: " + ("inconsistent" if s.inconsistent else
+                                           f"{len(s.boxes)} box{'es' if len(s.boxes) != 1 else ''}")
+                for (part, *_), s in zip(done, sols)) + "); "
         _finish_sol(args, sol, fmt, preferred, angles, rename, prefix)
-        return 130 if outcome.interrupted else 0
+        return 130 if interrupted else 0
     finally:
         if not keep_folder:
             shutil.rmtree(folder, ignore_errors=True)
+
+
+def _face_text(face) -> str:
+    return ", ".join(text for _, text in face.face) if face.face else "interior"
 
 
 def _check_assembles(system, seeds: int) -> None:

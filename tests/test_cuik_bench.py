@@ -219,3 +219,23 @@ def test_puma_twin_has_the_mechanisms_singular_set():
     j5 = np.arctan2(twin[:, 3], twin[:, 2])
     j3 = np.arctan2(twin[:, 1], twin[:, 0]) - 0.5
     assert np.sum(np.abs(np.sin(j5)) < 1e-6) > 100 and np.sum(np.abs(np.sin(j3)) < 1e-6) > 100
+
+
+@pytest.mark.skipif(_real_cuik() is None, reason="no cuik binary (PATH or MBSL_CUIK)")
+def test_real_cuik_solves_the_slider_cranks_faces(tmp_path, capsys):
+    """bench_cuik --faces on the slider-crank (well under a second of CUIK): the interior
+    holds the dead centre, the stroke's lower bound the two limit points, and CUIK finds
+    the upper bound's face inconsistent (beyond the crank and rod's reach); together they
+    cover the whole system's traced set, without the whole system's two copies (xi and
+    -xi) of each limit point."""
+    bench = _load_bench()
+    path = EXAMPLES / "slider_crank_joints.mbs"
+    faces = bench.face_systems(path, 0.05)
+    assert [f[0] for f in faces] == ["slider_crank_joints_interior",
+                                     "slider_crank_joints_at_stroke_lo",
+                                     "slider_crank_joints_at_stroke_hi"]
+    (run,) = bench.run_faces("sc", _real_cuik(), tmp_path, faces, bench.Traces().get(path), 1,
+                             None)
+    assert (run.boxes, run.points_share, run.boxes_share, run.n_points) == (3, 1.0, 1.0, 3)
+    assert "slider_crank_joints_at_stroke_hi: no solution (CUIK: inconsistent system)" in \
+        capsys.readouterr().err

@@ -196,3 +196,57 @@ def test_a_distance_off_its_bounds_keeps_the_limit_as_its_range():
     assert (interior.variable("l").lo, interior.variable("l").hi) == (1, 2)
     assert (at_hi.name, at_hi.face) == ("slide_at_l_hi", (("l_hi", "l = 2"),))
     assert (at_lo.variable("l").lo, at_lo.variable("l").hi) == (0, 5)
+
+
+# ------------------------------------------------------------------ the command line
+def test_faces_writes_one_cuik_file_per_face(mbslc, tmp_path):
+    out = tmp_path / "faces"
+    code, stdout, stderr = mbslc(str(EXAMPLES / "three_rps.mbs"), "--faces", "-o", str(out),
+                                 "--param", "--sigma", "0.1")
+    assert code == 0, stderr
+    names = ["interior", "at_p1_lo", "at_p1_hi", "at_p2_lo", "at_p2_hi", "at_p3_lo",
+             "at_p3_hi"]
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        f"three_rps_{n}.{ext}" for n in names for ext in ("cuik", "param"))
+    lines = stdout.splitlines()
+    assert lines[0] == (f"{out}/three_rps_interior.cuik: limits at a bound: none; 20 equations "
+                        "in 21 variables; expected dimension 1")
+    assert lines[2] == (f"{out}/three_rps_at_p1_hi.cuik: limits at a bound: p1 = 2; 11 "
+                        "equations in 12 variables; every configuration singular")
+    text = (out / "three_rps_at_p1_hi.cuik").read_text()
+    assert text.splitlines()[2:4] == [
+        "% One face of the joint limits (mbslc --faces): limits at a bound: p1 = 2; with the "
+        "other faces' systems, the singularity set.",
+        "% No rank conditions: a limit at a bound here is of interest, so every configuration "
+        "of this face is singular."]
+    assert "p1 - 2 = 0;" in text and "xi1" not in text
+    assert "SIGMA = 0.1" in (out / "three_rps_at_p1_hi.param").read_text()
+    # the same bytes again
+    again = tmp_path / "again"
+    mbslc(str(EXAMPLES / "three_rps.mbs"), "--faces", "-o", str(again), "--param",
+          "--sigma", "0.1")
+    assert all((again / p.name).read_bytes() == p.read_bytes() for p in out.iterdir())
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--faces"], "--faces writes one file per face: -o names the folder for them"),
+    (["--faces", "-t", "latex", "-o", "{tmp}/f"], "it needs --target cuik, not --target latex"),
+    (["--faces", "-o", "{tmp}/no/such/f"], "the folder {tmp}/no/such does not exist"),
+    (["--faces", "-o", "{tmp}/file"], "('{tmp}/file' is a file)"),
+])
+def test_faces_usage_errors(mbslc, tmp_path, argv, message):
+    (tmp_path / "file").write_text("x")
+    argv = [a.format(tmp=tmp_path) for a in argv]
+    code, stdout, stderr = mbslc(str(EXAMPLES / "three_r.mbs"), *argv)
+    assert code == 1 and stdout == ""
+    assert message.format(tmp=tmp_path) in stderr and "Traceback" not in stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_faces_of_a_system_without_limits_is_an_error(mbslc, tmp_path):
+    code, _, stderr = mbslc(str(EXAMPLES / "four_bar.mbs"), "--faces", "-o",
+                            str(tmp_path / "f"))
+    assert code == 1
+    assert stderr == (f"{EXAMPLES / 'four_bar.mbs'}: error: --faces splits the system by its "
+                      "joint limits, and it has none\n")
+    assert not (tmp_path / "f").exists()

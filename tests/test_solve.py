@@ -112,6 +112,30 @@ def test_solve_with_the_stand_in(mbslc, stand_in, monkeypatch, tmp_path):
     assert list((tmp_path / "tmp").iterdir()) == []  # the work folder is gone
 
 
+def test_solve_faces_runs_each_face_system_and_draws_them_all(mbslc, stand_in, monkeypatch,
+                                                              tmp_path):
+    # the stand-in replays slider_crank.sol (5 boxes) for every face system it is given
+    _replay(monkeypatch, "slider_crank")
+    keep, csv, png = tmp_path / "kept", tmp_path / "b.csv", tmp_path / "b.png"
+    code, out, err = mbslc("solve", str(EXAMPLES / "slider_crank_joints.mbs"), "--faces",
+                           "--cuik", str(stand_in), "--keep", str(keep), "--csv", str(csv),
+                           "-o", str(png))
+    assert code == 0, err
+    faces = ["interior", "at_stroke_lo", "at_stroke_hi"]
+    for face in faces:  # each run's progress says which face it is
+        assert f"cuik slider_crank_joints_{face}: " in err
+    assert sorted(p.name for p in keep.iterdir()) == sorted(
+        f"slider_crank_joints_{f}.{ext}" for f in faces for ext in ("cuik", "param", "sol",
+                                                                     "log"))
+    assert "at a bound: s = 4.5" in (keep / "slider_crank_joints_at_stroke_hi.cuik").read_text()
+    assert "3 of 3 face systems (interior: 5 boxes; s = 2.5: 5 boxes; s = 4.5: 5 boxes); 15 " \
+        "solution boxes" in out
+    rows = csv.read_text().splitlines()
+    assert len(rows) == 1 + 15 and [r.split(",")[0] for r in rows[1:]] == [
+        str(k) for k in range(1, 16)]
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
 def test_a_failing_solver_is_an_error_with_its_output(mbslc, stand_in, monkeypatch,
                                                        tmp_path):
     _replay(monkeypatch, "slider_crank", FAKE_CUIK_EXIT=4)
@@ -192,3 +216,14 @@ def test_real_cuik_end_to_end(mbslc, tmp_path):
     assert code == 0, err
     assert "traced points on the CUIK boxes: 100.00 %" in out
     assert "CUIK boxes on the traced curves: 100.00 %" in out
+
+
+@pytest.mark.skipif(_real_cuik() is None, reason="no cuik binary (PATH or MBSL_CUIK)")
+def test_real_cuik_solves_the_faces(mbslc, tmp_path):
+    code, out, err = mbslc("solve", str(EXAMPLES / "slider_crank_joints.mbs"), "--faces",
+                           "--csv", str(tmp_path / "b.csv"), "-q")
+    assert code == 0, err
+    # the dead centre, the two points at the stroke's lower bound, nothing beyond reach
+    assert "(interior: 1 box; s = 2.5: 2 boxes; s = 4.5: inconsistent); 3 solution " \
+        "boxes" in out
+

@@ -571,3 +571,34 @@ def _statistics(src: _Text, lines, stats_i: int):
         return stats, ("the file ends before 'END OF THE SOLUTION FILE': truncated",
                        src.end_span())
     return stats, None
+
+
+def merged(sols, name: str) -> SolutionFile:
+    """The boxes of several solution files as one (mbslc solve --faces: one file per face
+    system), over the variables that every file with boxes has, in the first one's order;
+    the boxes renumbered, the CUIK times summed."""
+    import dataclasses
+    with_boxes = [s for s in sols if s.boxes]
+    names: tuple[str, ...] = ()
+    if with_boxes:
+        common = set.intersection(*(set(s.names) for s in with_boxes))
+        names = tuple(n for n in with_boxes[0].names if n in common)
+    boxes = []
+    for s in with_boxes:
+        cols = [s.names.index(n) for n in names]
+        for b in s.boxes:
+            boxes.append(dataclasses.replace(b, number=len(boxes) + 1,
+                                             lo=tuple(b.lo[c] for c in cols),
+                                             hi=tuple(b.hi[c] for c in cols)))
+    complete = all(s.complete for s in sols)
+    stats = None
+    if complete:
+        times = [s.statistics.user_time for s in sols if s.statistics.user_time is not None]
+        stats = Statistics(solution_boxes=len(boxes), span=sols[0].statistics.span,
+                           user_time=sum(times) if times else None)
+    first = sols[0]
+    return SolutionFile(file=name, names=names, boxes=tuple(boxes),
+                        parameters=dict(first.parameters), flags=dict(first.flags),
+                        statistics=stats, complete=complete,
+                        inconsistent=all(s.inconsistent for s in sols))
+
