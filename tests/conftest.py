@@ -90,6 +90,12 @@ def assert_projected_configurations_solve(full, lean, count: int = 6) -> None:
 UPS_LOCK_REACHABLE = ("platform.z in [0.7, 2.5]", "platform.z in [0.2, 2.5]")
 
 
+#: examples/three_rps.mbs without the platform's tilt bound: the platform may turn upside
+#: down, its strokes reach their limits at the section, and the system is the 33 variables
+#: it was before the bound (the limit curves, the arcs near them: test_trace_crossings)
+RPS_FREE_TILT = ("point N = platform(0, 0, 0.5)\nbound N.z in [1.25, 1.5]\n", "")
+
+
 def compile_variant(name: str, old: str, new: str, **options):
     """An example with one piece of its text replaced (which must be there)."""
     path = EXAMPLES / f"{name}.mbs"

@@ -74,12 +74,9 @@ def test_delta_twins_have_the_mechanisms_singular_set(name, height):
 
 def test_three_rps_twin_has_the_mechanisms_singular_set():
     """benchmarks/twins/three_rps_eq.mbs (the platform's pose P, u, v; each leg's plane and
-    length by hand) traces the example's set. Every traced point of the example is within
-    a step of the twin's; the twin's trace also reaches a short arc near P = (0, 0.5, 1)
-    that the example's (seed 0) does not, so a twin point farther than a step from the
-    example's is checked on the example's own system instead: its configuration (the
-    same variables, named u_x for platform_ux) solves the example's Phi, and dPhi_z is
-    singular there."""
+    length by hand; N_z from u x v) traces the example's set: every traced point of each,
+    projected on P, within a step of the other's, and each twin point solves the
+    example's Phi (its w = u x v) with dPhi_z singular there."""
     from mbsl.numeric import phi_indices
     ex = compile_file(str(EXAMPLES / "three_rps.mbs"))
     ex_num = NumericSystem.from_system(ex)
@@ -89,19 +86,18 @@ def test_three_rps_twin_has_the_mechanisms_singular_set():
     twin = trace(twin_num, 200, STEP, 0).points
     p_ours = ours[:, [ex_num.index(n) for n in ("P_x", "P_y", "P_z")]]
     p_twin = twin[:, [twin_num.index(n) for n in ("P_x", "P_y", "P_z")]]
-    assert len(ours) > 2000 and len(twin) > 2000
-    to_twin, _ = cKDTree(p_twin).query(p_ours, p=np.inf)
-    assert to_twin.max() < STEP, to_twin.max()
-    to_ours, _ = cKDTree(p_ours).query(p_twin, p=np.inf)
-    far = twin[to_ours >= STEP]
-    assert len(far) < 0.01 * len(twin)
+    assert len(ours) > 200 and len(twin) > 200
+    _same_curves(p_ours, p_twin, at_least=200)
     rows, q = phi_indices(ex)
     phi = NumericSystem.from_system(ex, equations=rows, variables=q)
-    rename = {f"platform_{a}{c}": f"{a}_{c}" for a in "uv" for c in "xyz"}
-    cols = [twin_num.index(rename.get(n, n)) for n in phi.names]
     z = [k for k, n in enumerate(phi.names) if n not in ("p1", "p2", "p3")]
-    for x in far:
-        f, jac = phi.FJ(x[cols])
+    for x in twin[::5]:
+        v = dict(zip(twin_num.names, x))
+        u = np.array([v["u_x"], v["u_y"], v["u_z"]])
+        w = np.cross(u, [v["v_x"], v["v_y"], v["v_z"]])
+        v.update({f"platform_{a}{c}": v[f"{a}_{c}"] for a in "uv" for c in "xyz"})
+        v["platform_wz"] = w[2]
+        f, jac = phi.FJ(np.array([v[n] for n in phi.names]))
         sv = np.linalg.svd(jac[:, z], compute_uv=False)
         assert np.abs(f).max() < 1e-9 and sv[-1] < 1e-8 * sv[0], (np.abs(f).max(), sv)
     assert np.allclose(p_twin[:, 2], 1.0)

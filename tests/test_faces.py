@@ -22,7 +22,7 @@ from mbsl.numeric import NumericSystem
 from mbsl.passes import Options
 from mbsl.trace import trace
 
-from conftest import EXAMPLES
+from conftest import EXAMPLES, RPS_FREE_TILT, compile_variant
 
 
 def _limit_values(whole, values: dict) -> dict:
@@ -111,10 +111,17 @@ def _at_bound(whole, values: dict) -> set:
 CASES = {"three_rps": 20, "three_r": 20, "slider_crank_joints": 2}
 
 
+def _example(name: str, **options):
+    """The example; the 3-RPS without its tilt bound, where the strokes reach their limits
+    (conftest.RPS_FREE_TILT)."""
+    if name == "three_rps":
+        return compile_variant(name, *RPS_FREE_TILT, **options)
+    return compile_file(str(EXAMPLES / f"{name}.mbs"), Options(**options))
+
+
 @pytest.fixture(scope="module", params=sorted(CASES))
 def family(request):
-    whole = compile_file(str(EXAMPLES / f"{request.param}.mbs"), Options(faces=True))
-    return whole, CASES[request.param]
+    return _example(request.param, faces=True), CASES[request.param]
 
 
 def test_face_points_solve_the_whole_system(family):
@@ -144,7 +151,7 @@ def test_whole_points_solve_their_face_system(family):
 
 
 def test_the_faces_of_the_3rps():
-    whole = compile_file(str(EXAMPLES / "three_rps.mbs"), Options(faces=True))
+    whole = _example("three_rps", faces=True)
     # the strokes are of interest: a stroke at a bound makes its whole face singular,
     # and the faces with two strokes at a bound lie in those of one
     assert [(f.name, f.face, f.rank is not None) for f in whole.faces] == [
@@ -165,7 +172,7 @@ def test_the_faces_of_the_3rps():
     p1 = sympy.Symbol("p1")
     assert face_rows == [p1 - sympy.Rational(1, 2), p1 - 2]
     # the whole system is the one compiled without --faces
-    assert whole.equations == compile_file(str(EXAMPLES / "three_rps.mbs")).equations
+    assert whole.equations == _example("three_rps").equations
 
 
 def test_angle_limits_keep_their_range_off_the_face():
@@ -209,10 +216,10 @@ def test_faces_writes_one_cuik_file_per_face(mbslc, tmp_path):
     assert sorted(p.name for p in out.iterdir()) == sorted(
         f"three_rps_{n}.{ext}" for n in names for ext in ("cuik", "param"))
     lines = stdout.splitlines()
-    assert lines[0] == (f"{out}/three_rps_interior.cuik: limits at a bound: none; 20 equations "
-                        "in 21 variables; expected dimension 1")
-    assert lines[2] == (f"{out}/three_rps_at_p1_hi.cuik: limits at a bound: p1 = 2; 11 "
-                        "equations in 12 variables; every configuration singular")
+    assert lines[0] == (f"{out}/three_rps_interior.cuik: limits at a bound: none; 24 equations "
+                        "in 25 variables; expected dimension 1")
+    assert lines[2] == (f"{out}/three_rps_at_p1_hi.cuik: limits at a bound: p1 = 2; 13 "
+                        "equations in 14 variables; every configuration singular")
     text = (out / "three_rps_at_p1_hi.cuik").read_text()
     assert text.splitlines()[2:4] == [
         "% One face of the joint limits (mbslc --faces): limits at a bound: p1 = 2; with the "

@@ -509,6 +509,7 @@ def three_rps(height, roll, pitch) -> tuple:
     p, rr = pose(v)
     out = {f"P_{c}": p[i] for i, c in enumerate("xyz")}
     out.update(frame("platform", rr))
+    out["N_z"] = p[2] + 0.5 * rr[2, 2]  # the example's point 0.5 along the platform's normal
     points, dirs = [], []
     for k in range(3):
         b = p + rr @ (r * e[k])
@@ -525,9 +526,10 @@ def three_rps(height, roll, pitch) -> tuple:
 
 #: what the 3-RPS's lowering leaves out: each leg's revolute angle (a leg lowered by its
 #: plane and its length, the leg and rod bodies without frames of their own) and the
-#: platform's third axis w = u x v, which no other equation uses
+#: entries of the platform's third axis w = u x v that no other equation uses: all but
+#: w's z, which the point N of the tilt bound needs
 THREE_RPS_PROJECTED = {f"{cs}_r{k}" for cs in "cs" for k in (1, 2, 3)} | \
-    {f"platform_w{c}" for c in "xyz"}
+    {"platform_wx", "platform_wy"}
 
 
 def _projected(m, values: dict) -> dict:
@@ -540,17 +542,47 @@ def test_three_rps_numerical_truth():
     generic, lines = three_rps(1.0, 0.2, -0.1)
     generic = _projected(m, generic)
     assert m.residual(generic) < 1e-12 and m.inside(generic)
-    # u, v orthonormal (3), each leg's plane and length (6), the limits (6)
-    assert m.rank_q(generic) == m.num.m == 15
+    # u, v orthonormal (3), w's z = (u x v)'s (1), each leg's plane and length (6), N (1),
+    # the limits (6)
+    assert m.rank_q(generic) == m.num.m == 17
     assert m.smin_z(generic) > 1e-3 and relative_smin(lines) > 1e-2
-    # tilting the platform about x at height 1 until the six lines are dependent
+    # tilting the platform about x at height 1 until the six lines are dependent: Phi
+    # holds and dPhi_z is singular there, beyond the example's 60-degree tilt bound
     det = lambda a: np.linalg.det(three_rps(1.0, a, 0.0)[1])
     a = _singular_on_segment(det, 0.0, 1.5, 60)
     singular, lines = three_rps(1.0, a, 0.0)
     singular = _projected(m, singular)
-    assert m.residual(singular) < 1e-12 and m.inside(singular)
-    assert relative_smin(lines) < 1e-12
+    assert m.residual(singular) < 1e-12 and relative_smin(lines) < 1e-12
     assert m.smin_z(singular) < 1e-10
+    assert a > np.radians(60) and singular["N_z"] < 1.25 and not m.inside(singular)
+
+
+def test_three_rps_traced_set_is_where_the_leg_and_constraint_lines_are_dependent():
+    """Each point the trace finds on the example (the platform tilted at most 60 degrees):
+    the three leg lines and the three constraint lines (through each ball joint along its
+    revolute axis) are dependent there, and not at the generic pose."""
+    system = compile_example("three_rps")
+    num = NumericSystem.from_system(system)
+    result = trace(num, 200, 0.05, 0)
+    assert len(result.points) > 200
+    R, r = 1.0, 0.5
+    e = [rim(1, a) for a in DELTA_ANGLES]
+    t = [np.array([-np.sin(a), np.cos(a), 0.0]) for a in DELTA_ANGLES]
+    for x in result.points[::10]:
+        v = dict(zip(num.names, x))
+        p = np.array([v["P_x"], v["P_y"], v["P_z"]])
+        u, w = [np.array([v[f"platform_{a}{c}"] for c in "xyz"]) for a in "uv"]
+        rr = np.column_stack([u, w, np.cross(u, w)])
+        assert abs(rr[2, 2] - v["platform_wz"]) < 1e-9
+        assert np.allclose(rr.T @ rr, np.eye(3), atol=1e-9) and np.linalg.det(rr) > 0
+        assert rr[2, 2] >= 0.5 - 1e-9  # the tilt bound
+        points, dirs = [], []
+        for k in range(3):
+            b = p + rr @ (r * e[k])
+            assert abs(np.linalg.norm(b - R * e[k]) - v[f"p{k + 1}"]) < 1e-9
+            points += [b, b]
+            dirs += [b - R * e[k], t[k]]
+        assert relative_smin(plucker(points, dirs)) < 1e-7
 
 
 # ------------------------------------------------------------------ Bennett

@@ -129,8 +129,8 @@ RPS_ARC_POINT = {
 
 
 def test_two_crossings_within_a_step_lead_to_both_branches():
-    from conftest import compile_example
-    rps = NumericSystem.from_system(compile_example("three_rps"))
+    from conftest import RPS_FREE_TILT, compile_variant
+    rps = NumericSystem.from_system(compile_variant("three_rps", *RPS_FREE_TILT))
     x = np.array([RPS_ARC_POINT[n] for n in rps.names])
     assert rps.residual(x) < 1e-12 and rps.inside(x)  # a point of the set
     result = trace(rps, 200, 0.05, 0)

@@ -87,6 +87,9 @@ class Frame:
     # a defined frame's axes that no other equation uses, dropped (finish): axis -> its
     # value, the right-hand sides of the equations that defined its variables
     dropped: dict = field(default_factory=dict)
+    # a free frame's third-axis entries that nothing uses, dropped alone (finish) where
+    # another entry of the axis is used: (axis, entry) -> its value, from p x q
+    entries: dict = field(default_factory=dict)
 
     def kept(self, k: int) -> bool:
         """Whether axis k is variables of the system (not dropped by finish)."""
@@ -100,6 +103,8 @@ class Frame:
                 cols[r] = [expand(e) for e in cross(cols[(r + 1) % 3], cols[(r + 2) % 3])]
             for k, value in self.dropped.items():
                 cols[k] = list(value)
+            for (k, i), value in self.entries.items():
+                cols[k][i] = value
             return cols
         if self.exprs is not None:
             return self.exprs
@@ -328,16 +333,29 @@ class SpatialLowering(Lowering):
             p, q = self.free_pair(rep)
             r = 3 - p - q
             third = {sympy.Symbol(n) for n in f.names[r]}
-            if self._mentioned_use(third):
-                continue
             own = [k for k, e in enumerate(self.equations)
                    if e.origin is f.origin and e.expr.free_symbols & third]
-            if len(own) != 3 or any(e.expr.free_symbols & third for k, e in
-                                    enumerate(self.equations) if k not in own):
+            if len(own) != 3 or any(len(self.equations[k].expr.free_symbols & third) != 1
+                                    for k in own):
                 continue
-            f.implicit = r
-            cols = f.columns()
-            self._drop_axis(own, {sympy.Symbol(n): e for n, e in zip(f.names[r], cols[r])})
+            # the entries of the axis that no other equation, and no eq or limit, uses
+            # (a point on the platform's normal uses only w's z: the 3-RPS's tilt bound)
+            used = {s for k, e in enumerate(self.equations) if k not in own
+                    for s in e.expr.free_symbols & third}
+            free = {s for s in third - used if not self._mentioned_use({s})}
+            if not free:
+                continue
+            cross_r = cross(*(f.columns()[(r + k) % 3] for k in (1, 2)))
+            if free == third:
+                f.implicit = r
+            else:
+                for i, n in enumerate(f.names[r]):
+                    if sympy.Symbol(n) in free:
+                        f.entries[(r, i)] = expand(cross_r[i])
+            value = {sympy.Symbol(n): expand(e) for n, e in zip(f.names[r], cross_r)
+                     if sympy.Symbol(n) in free}
+            self._drop_axis([k for k in own if self.equations[k].expr.free_symbols & free],
+                            value)
         # a defined frame's axis (a universal's or a layer's frame: each entry its own
         # equation, v = value) that no other equation uses: its three variables and
         # equations go, and the axis is its value wherever one needs it (a picture, a
@@ -836,7 +854,8 @@ class SpatialLowering(Lowering):
                 continue
             f = self.frames[self.class_of[b.name]]
             out[b.name] = None if f.names is None else tuple(
-                n for k, axis in enumerate(f.names) if f.kept(k) for n in axis)
+                n for k, axis in enumerate(f.names) if f.kept(k)
+                for i, n in enumerate(axis) if (k, i) not in f.entries)
         return out
 
     def columns(self, body_or_class: str):
