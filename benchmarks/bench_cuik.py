@@ -34,7 +34,6 @@ boxes and times vary from run to run: look at the medians.
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import statistics
 import sys

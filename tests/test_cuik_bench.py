@@ -184,7 +184,7 @@ def test_real_cuik_covers_the_3r_arm_by_its_joints(tmp_path):
     path = EXAMPLES / "three_r_joints.mbs"
     cuik, param, n_var = bench.compile_cuik(path, 0.05)
     assert cuik.index("P_x :") < cuik.index("P_y :") < cuik.index("c_j1 :")
-    sol = bench.solve_once(_real_cuik(), tmp_path, "three_r_joints", cuik, param, None)
+    sol, _ = bench.solve_once(_real_cuik(), tmp_path, "three_r_joints", cuik, param, None)
     assert sol.complete and sol.sigma == 0.05 and len(sol.boxes) > 4000
     points_share, boxes_share, n_points = bench.measure(sol, bench.Traces().get(path))
     assert n_points > 4000

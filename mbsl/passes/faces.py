@@ -46,6 +46,7 @@ limit L2 at either of its bounds).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass
 
@@ -53,10 +54,10 @@ import sympy
 
 from ..algebra import expand
 from ..errors import MbslError
-from ..ir import Equation, Origin, System, Variable
-from .angles import angle_polynomials
+from ..ir import Equation, System, Variable
+from .limits import expand_limit, limited_cosine
 
-#: Limits beyond which the faces (2^k of them) are too many to write.
+#: Limits beyond which the faces (up to 3^k of them) are too many to write.
 MAX_LIMITS = 10
 
 
@@ -76,32 +77,17 @@ def _distance_face(lim, side: str) -> Equation:
                     note=f"{lim.variable} at its {'lower' if side == 'lo' else 'upper'} bound")
 
 
-def _limited_cosine(system: System, lim) -> sympy.Expr:
-    mu = (lim.lo + lim.hi) / 2
-    arg = sum((n * sympy.Symbol(a) for a, n in lim.angle_terms), lim.shift - mu)
-    return angle_polynomials(system, arg)[0]
-
-
 def _angle_face(system: System, lim) -> Equation:
     alpha = (lim.hi - lim.lo) / 2
-    return Equation(expand(_limited_cosine(system, lim) - sympy.cos(alpha)), "limit_face",
+    return Equation(expand(limited_cosine(system, lim) - sympy.cos(alpha)), "limit_face",
                     lim.origin, note="cos of the limited angle = cos(alpha): at a bound")
 
 
 def _angle_range(system: System, lim) -> tuple[list[Variable], list[Equation]]:
-    """An angle limit not at a bound: its cosine and slack, as constraints only."""
-    alpha = (lim.hi - lim.lo) / 2
-    cos_alpha = sympy.cos(alpha)
-    one = sympy.Integer(1)
-    A, B = sympy.Symbol(lim.cos_name), sympy.Symbol(lim.sin_name)
-    variables = [Variable(lim.cos_name, cos_alpha, one, "limit_cos", lim.origin),
-                 Variable(lim.sin_name, sympy.Integer(0), sympy.sqrt(1 - cos_alpha),
-                          "limit_slack", lim.origin)]
-    equations = [Equation(expand(A - _limited_cosine(system, lim)), "limit_range", lim.origin,
-                          note=f"{lim.cos_name} = cos of the limited angle"),
-                 Equation(A - B**2 - cos_alpha, "limit_range", lim.origin,
-                          note=f"{lim.cos_name} = {lim.sin_name}^2 + cos(alpha): the range")]
-    return variables, equations
+    """An angle limit not at a bound: its cosine and slack and their two equations (as
+    the limits pass writes them), as constraints only."""
+    variables, equations = expand_limit(system, lim)
+    return variables, [dataclasses.replace(e, kind="limit_range") for e in equations]
 
 
 def _in_z(system: System, expr: sympy.Expr) -> bool:
@@ -136,16 +122,9 @@ def _choices(system: System, lim):
 
 
 def _text(value: sympy.Expr) -> str:
-    """A bound as a person wrote it: 0.5 rather than 1/2, pi/3 as pi/3."""
-    if value.is_Rational and not value.is_Integer:
-        q = int(value.q)
-        while q % 2 == 0:
-            q //= 2
-        while q % 5 == 0:
-            q //= 5
-        if q == 1:
-            return repr(float(value))
-    return sympy.sstr(value)
+    """A bound as the cuik target prints numbers (0.5, not 1/2); pi/3 as pi/3."""
+    from ..targets.base import decimal
+    return decimal(value) if value.is_Rational else sympy.sstr(value)
 
 
 def split(system: System) -> tuple[Face, ...]:

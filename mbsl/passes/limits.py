@@ -21,7 +21,8 @@ from ..ir import Equation, System, Variable
 from .angles import angle_polynomials
 
 
-def _expand_limit(system: System, lim):
+def expand_limit(system: System, lim):
+    """A limit's slack variables and its two equations (definition, then slack)."""
     A, B = sympy.Symbol(lim.cos_name), sympy.Symbol(lim.sin_name)
     one = sympy.Integer(1)
     if lim.kind == "distance":
@@ -35,10 +36,8 @@ def _expand_limit(system: System, lim):
                      Equation(A**2 + B**2 - 1, "limit_slack", lim.origin,
                               note=f"{lim.cos_name}^2 + {lim.sin_name}^2 = 1")]
         return variables, equations
-    mu = (lim.lo + lim.hi) / 2
     alpha = (lim.hi - lim.lo) / 2
-    arg = sum((n * sympy.Symbol(a) for a, n in lim.angle_terms), lim.shift - mu)
-    cr_poly, _ = angle_polynomials(system, arg)
+    cr_poly = limited_cosine(system, lim)
     cos_alpha = sympy.cos(alpha)
     variables = [Variable(lim.cos_name, cos_alpha, one, "limit_cos", lim.origin),
                  Variable(lim.sin_name, sympy.Integer(0), sympy.sqrt(1 - cos_alpha),
@@ -48,6 +47,14 @@ def _expand_limit(system: System, lim):
                  Equation(A - B**2 - cos_alpha, "limit_slack", lim.origin,
                           note=f"{lim.cos_name} = {lim.sin_name}^2 + cos(alpha)")]
     return variables, equations
+
+
+def limited_cosine(system: System, lim) -> sympy.Expr:
+    """An angle limit's cos(θ - μ), μ the middle of its range, as a polynomial in the
+    angles' cosines and sines."""
+    mu = (lim.lo + lim.hi) / 2
+    arg = sum((n * sympy.Symbol(a) for a, n in lim.angle_terms), lim.shift - mu)
+    return angle_polynomials(system, arg)[0]
 
 
 def unused_variable_warnings(system: System):
@@ -78,7 +85,7 @@ def run(system: System) -> System:
     variables = list(system.variables)
     equations = list(system.equations)
     for lim in system.limits:
-        vs, es = _expand_limit(system, lim)
+        vs, es = expand_limit(system, lim)
         variables.extend(vs)
         equations.extend(es)
     out = system.replace(variables=tuple(variables), equations=tuple(equations),
