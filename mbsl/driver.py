@@ -89,6 +89,10 @@ def compile_text(text: str, file: str = "<input>", options: Options = Options(),
     if kind == "world":
         return compile_world(text, file, options, on_import)
     if kind == "cuik":
+        if options.faces:
+            raise MbslError("--faces splits a system by its limit statements; a CUIK system "
+                            "holds its limits as equations already (give the .mbs, .urdf "
+                            "or .world file it came from)", file=file)
         from .frontend import cuik
         system = cuik.load(text, file, options.wrt)
         system = _cuik_roles(system, options, file)

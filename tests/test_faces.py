@@ -22,7 +22,7 @@ from mbsl.numeric import NumericSystem
 from mbsl.passes import Options
 from mbsl.trace import trace
 
-from conftest import EXAMPLES, RPS_FREE_TILT, compile_variant
+from conftest import EXAMPLES, ROOT, RPS_FREE_TILT, compile_variant
 
 
 def _limit_values(whole, values: dict) -> dict:
@@ -256,4 +256,20 @@ def test_faces_of_a_system_without_limits_is_an_error(mbslc, tmp_path):
     assert code == 1
     assert stderr == (f"{EXAMPLES / 'four_bar.mbs'}: error: --faces splits the system by its "
                       "joint limits, and it has none\n")
+    assert not (tmp_path / "f").exists()
+
+
+def test_faces_errors_name_the_users_file(mbslc, tmp_path):
+    # a URDF robot without limit statements (the UR5's ranges are 4 pi: no limit), and a
+    # CUIK system, whose limits are equations already: the message names the file given
+    urdf = ROOT / "tests" / "urdf" / "ur5_joint_limited_robot.urdf"
+    code, _, stderr = mbslc(str(urdf), "--faces", "-o", str(tmp_path / "f"))
+    assert code == 1 and stderr.startswith(f"{urdf}: error: --faces splits the system by "
+                                           "its joint limits, and it has none")
+    cuik = ROOT / "tests" / "cuik-solutions" / "three_r.cuik"
+    code, _, stderr = mbslc(str(cuik), "--faces", "-o", str(tmp_path / "f"))
+    assert code == 1 and stderr == (f"{cuik}: error: --faces splits a system by its limit "
+                                    "statements; a CUIK system holds its limits as equations "
+                                    "already (give the .mbs, .urdf or .world file it came "
+                                    "from)\n")
     assert not (tmp_path / "f").exists()

@@ -882,8 +882,11 @@ def relocate(diag: Diagnostic, imported: Imported, mbs_file: str) -> Diagnostic:
         return Note(n.message, imported.line_spans.get(n.span.line, imported.robot_span))
 
     if diag.span is None or diag.span.file != mbs_file:  # its notes may still point there
+        # a diagnostic of the whole generated text names the robot's file
+        file = imported.robot_span.file if diag.span is None and diag.file == mbs_file \
+            and imported.robot_span is not None else diag.file
         return Diagnostic(diag.severity, diag.message, diag.span,
-                          tuple(moved(n) for n in diag.notes), diag.file)
+                          tuple(moved(n) for n in diag.notes), file)
     lines = imported.text.splitlines()
     line = diag.span.line
     span = imported.line_spans.get(line, imported.robot_span)
