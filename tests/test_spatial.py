@@ -565,6 +565,7 @@ def test_three_rps_traced_set_is_where_the_leg_and_constraint_lines_are_dependen
     num = NumericSystem.from_system(system)
     result = trace(num, 200, 0.05, 0)
     assert len(result.points) > 200
+    orientation = system.mechanism.quantities["platform.orientation"].expr
     R, r = 1.0, 0.5
     e = [rim(1, a) for a in DELTA_ANGLES]
     t = [np.array([-np.sin(a), np.cos(a), 0.0]) for a in DELTA_ANGLES]
@@ -574,6 +575,10 @@ def test_three_rps_traced_set_is_where_the_leg_and_constraint_lines_are_dependen
         u, w = [np.array([v[f"platform_{a}{c}"] for c in "xyz"]) for a in "uv"]
         rr = np.column_stack([u, w, np.cross(u, w)])
         assert abs(rr[2, 2] - v["platform_wz"]) < 1e-9
+        # the orientation a picture or a role uses: w's x and y, left out of the system,
+        # are (u x v)'s
+        subs = {sym: v[sym.name] for sym in orientation.free_symbols}
+        assert np.allclose(np.array(orientation.xreplace(subs), dtype=float), rr, atol=1e-9)
         assert np.allclose(rr.T @ rr, np.eye(3), atol=1e-9) and np.linalg.det(rr) > 0
         assert rr[2, 2] >= 0.5 - 1e-9  # the tilt bound
         points, dirs = [], []
