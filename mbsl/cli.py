@@ -1060,7 +1060,7 @@ def _run_solve(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
             prefix += ": "
         if args.faces:
             prefix += f"{len(done)} of {len(runs)} face systems (" + "; ".join(
-                f"{_face_text(part)}: " + ("inconsistent" if s.inconsistent else
+                f"{part.face_text or 'interior'}: " + ("inconsistent" if s.inconsistent else
                                            f"{len(s.boxes)} box{'es' if len(s.boxes) != 1 else ''}")
                 for (part, *_), s in zip(done, sols)) + "); "
         _finish_sol(args, sol, fmt, preferred, angles, rename, prefix)
@@ -1068,10 +1068,6 @@ def _run_solve(args, reporter: "_Reporter", parser: argparse.ArgumentParser) -> 
     finally:
         if not keep_folder:
             shutil.rmtree(folder, ignore_errors=True)
-
-
-def _face_text(face) -> str:
-    return ", ".join(text for _, text in face.face) if face.face else "interior"
 
 
 def _check_assembles(system, seeds: int) -> None:
@@ -1215,13 +1211,12 @@ def _run_compile_faces(args, reporter: _Reporter) -> int:
             outputs.append((stem + ".param", render_param(face, opts), None))
     try:
         os.makedirs(folder, exist_ok=True)
-        for path, content, _ in outputs:
-            write_atomic(path, content)
     except OSError as exc:
         raise MbslError(f"cannot write the output: {exc.strerror} ({exc.filename or ''})") from None
+    _write_outputs([(path, content.encode("utf-8")) for path, content, _ in outputs])
     for path, _, face in outputs:
         if face is not None:
-            at = ", ".join(text for _, text in face.face) if face.face else "none"
+            at = face.face_text or "none"
             how = "every configuration singular" if face.rank is None and system.rank \
                 else f"expected dimension {face.expected_dimension}"
             sys.stdout.write(f"{path}: limits at a bound: {at}; {face.n_equations} equations "

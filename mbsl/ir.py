@@ -192,6 +192,12 @@ class System:
                 return v
         raise KeyError(name)
 
+    @property
+    def face_text(self) -> str:
+        """--faces: the limits this face system has at a bound, as text ("p1 = 2, ..."; ""
+        for the interior and for a system that is no face)."""
+        return ", ".join(text for _, text in self.face or ())
+
     def variable_names(self) -> tuple[str, ...]:
         return tuple(v.name for v in self.variables)
 

@@ -405,10 +405,10 @@ def _inconsistent(src: _Text, lines, sol_i: int, at: int, file: str, header: dic
     rest = [ln for _, ln in lines[sol_i + 1:end_i if end_i is not None else len(lines)]
             if ln.strip()]
     if rest:
-        start = next(off for off, ln in lines[sol_i + 1:] if ln.strip())
+        start, line = next((off, ln) for off, ln in lines[sol_i + 1:] if ln.strip())
+        token = start + len(line) - len(line.lstrip())  # its first non-blank character
         raise MbslError(f"CUIK reported the system inconsistent, yet the file goes on after "
-                        f"its solutions line: found {_what(src.text, start + len(rest[0]) - len(rest[0].lstrip()))}",
-                        src.span(start))
+                        f"its solutions line: found {_what(src.text, token)}", src.span(start))
     if end_i is None and not partial:
         raise MbslError("the file ends before 'END OF THE SOLUTION FILE': truncated",
                         src.end_span())

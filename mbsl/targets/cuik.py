@@ -369,7 +369,7 @@ def render(system: System, options: TargetOptions) -> str:
         dimension=system.expected_dimension,
         wrt=", ".join(system.wrt) if system.wrt is not None else None,
         face=None if system.face is None else (
-            "limits at a bound: " + ", ".join(text for _, text in system.face) if system.face
+            "limits at a bound: " + system.face_text if system.face
             else "no limit at a bound (the interior)"),
         inequalities=inequalities,
         renamed=renamed,
