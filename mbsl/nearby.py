@@ -49,6 +49,19 @@ class SortedPoints:
         d = self.points[a:b] - x
         return bool(np.einsum("ij,ij->i", d, d).min() <= r * r)
 
+    def distance_bound(self, x: np.ndarray, r: float) -> float:
+        """min(distance from x to the nearest point, r): the distance itself where it is at
+        most r (that point's widest coordinate is within r of x's, in the window), r where
+        the window is empty or farther (every point outside it is farther than r)."""
+        k = x[self.axis]
+        w = _widened(r)
+        a = int(self.keys.searchsorted(k - w, side="left"))
+        b = int(self.keys.searchsorted(k + w, side="right"))
+        if a >= b:
+            return r
+        d = self.points[a:b] - x
+        return min(float(np.sqrt(np.einsum("ij,ij->i", d, d).min())), r)
+
 
 def pairs_within(points: np.ndarray, radius: float) -> np.ndarray:
     """The pairs (i, j), i < j, of rows of points at Euclidean distance at most radius, as

@@ -50,6 +50,24 @@ def test_any_within_is_brute_force(k):
             assert index.any_within(x, r) == bool(np.min(np.einsum("ij,ij->i", d, d)) <= r * r)
 
 
+@pytest.mark.parametrize("k", range(4))
+def test_distance_bound_is_brute_force(k):
+    """min(nearest distance, r): the distance itself up to r (trace's walk skips its
+    'near a traced curve?' queries by it), r beyond."""
+    points = _clouds()[k]
+    index = SortedPoints(points)
+    rng = np.random.default_rng(10 + k)
+    queries = np.vstack([points[::7] + 0.03 * rng.standard_normal(points[::7].shape),
+                         rng.random((50, points.shape[1]))])
+    for r in (0.01, 0.05, 0.3, 5.0):
+        for x in queries:
+            nearest = np.sqrt(np.min(np.einsum("ij,ij->i", points - x, points - x)))
+            assert index.distance_bound(x, r) == pytest.approx(min(nearest, r), abs=1e-15)
+    assert SortedPoints(np.zeros((1, 2))).distance_bound(np.array([0.0, 0.6]), 0.5) == 0.5
+    assert SortedPoints(np.zeros((1, 2))).distance_bound(np.array([0.3, 0.4]), 0.6) == \
+        pytest.approx(0.5)
+
+
 def test_small_inputs():
     assert pairs_within(np.zeros((0, 3)), 1.0).shape == (0, 2)
     assert pairs_within(np.zeros((1, 3)), 1.0).shape == (0, 2)
