@@ -120,6 +120,7 @@ class _Polynomials:
         self.all_group = np.concatenate([np.repeat(np.arange(m), f_count),
                                          m + np.repeat(np.arange(len(j_count)), j_count)])
         self.columns = [idx[:, k].copy() for k in range(idx.shape[1])]
+        self._shifted = np.zeros(0, dtype=int)  # values_many's groups of k rows
         self.ext = np.ones(n + 1)
 
     def values(self, x: np.ndarray, jacobian: bool = True):
@@ -144,7 +145,9 @@ class _Polynomials:
             mons = mons * ext[:, col]
         terms = mons[:, self.all_mon] * self.all_coef
         k = len(X)  # one bincount for all rows: each row's groups shifted by its own offset
-        groups = (self.all_group + self.groups * np.arange(k)[:, None]).ravel()
+        if len(self._shifted) < k * len(self.all_group):  # (made for the most rows yet)
+            self._shifted = (self.all_group + self.groups * np.arange(k)[:, None]).ravel()
+        groups = self._shifted[:k * len(self.all_group)]
         out = np.bincount(groups, terms.ravel(), minlength=k * self.groups)
         out = out.reshape(k, self.groups)
         return out[:, :self.m], out[:, self.m:]
@@ -216,6 +219,7 @@ class NumericSystem:
     _poly: Optional[_Polynomials] = None  # polynomial equations: evaluated without _fj
     _csr: Optional[tuple] = None  # J_sparse's order of the entries and CSR structure
     _normal: Optional[tuple] = None  # normal_matrix's pairs of entries
+    _flat: Optional[np.ndarray] = None  # FJ's positions of the entries in J's flat array
 
     @classmethod
     def from_system(cls, system: System, equations: Optional[Sequence[int]] = None,
@@ -297,15 +301,17 @@ class NumericSystem:
     def FJ(self, x: np.ndarray, extra: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """F(x) and J(x) from one evaluation; with extra, J has that many more rows, zero,
         for the caller to fill (the corrector's [J; t] without a copy)."""
-        out = np.zeros((self.m + extra, self.n))
+        if self._flat is None:  # (a flat scatter: half the time of J[rows, cols] =)
+            self._flat = self._rows * self.n + self._cols
+        out = np.zeros((self.m + extra) * self.n)
         if self._poly is not None:
             f, entries = self._poly.values(np.asarray(x, dtype=float))
-            out[self._rows, self._cols] = entries
-            return f, out
+            out[self._flat] = entries
+            return f, out.reshape(self.m + extra, self.n)
         values = np.array(self._fj(*x.tolist()), dtype=float).reshape(-1)
         if len(self._rows):
-            out[self._rows, self._cols] = values[self.m:]
-        return values[:self.m], out
+            out[self._flat] = values[self.m:]
+        return values[:self.m], out.reshape(self.m + extra, self.n)
 
     def J_sparse(self, x: np.ndarray):
         """J(x) as a scipy.sparse CSR matrix (736 non-zero entries of 185 x 186 on the
@@ -566,6 +572,32 @@ def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
     return x
 
 
+def min_norm_steps(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """min_norm_step(jac[r], f[r]) for each r, the normal equations of all rows solved at
+    once; a row whose step fails min_norm_step's check gets its lstsq step."""
+    m, n = jac.shape[1:]
+    if not 0 < m <= n:
+        return np.array([min_norm_step(j, v) for j, v in zip(jac, f)]).reshape(len(f), n)
+    normal = jac @ jac.transpose(0, 2, 1)
+    try:
+        w = np.linalg.solve(normal, f[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:  # some J Jᵀ exactly singular (LU's zero pivot, as
+        # slogdet's sign 0): the others solved at once, those left to lstsq below
+        w = np.full(f.shape, np.nan)
+        regular = np.linalg.slogdet(normal)[0] != 0
+        try:
+            w[regular] = np.linalg.solve(normal[regular], f[regular][:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:
+            pass
+    dx = -(jac.transpose(0, 2, 1) @ w[:, :, None])[:, :, 0]
+    bad = ~(np.all(np.isfinite(dx), axis=1) & (
+        np.linalg.norm((jac @ dx[:, :, None])[:, :, 0] + f, axis=1)
+        <= 1e-6 * (np.linalg.norm(f, axis=1) + 1e-300)))
+    for r in np.flatnonzero(bad):
+        dx[r] = np.linalg.lstsq(jac[r], -f[r], rcond=None)[0]
+    return dx
+
+
 def newton_polish_many(num: NumericSystem, X: np.ndarray, iterations: int = 8,
                        clip: bool = False) -> np.ndarray:
     """newton_polish from each row of X, all rows at once (the same steps, rows stopping
@@ -583,25 +615,11 @@ def newton_polish_many(num: NumericSystem, X: np.ndarray, iterations: int = 8,
             break
         f, jac = num.FJ_many(X[active])
         going = np.max(np.abs(f), axis=1, initial=0.0) >= 1e-14
-        active, f, jac = active[going], f[going], jac[going]
+        if not going.all():
+            active, f, jac = active[going], f[going], jac[going]
         if not len(active):
             break
-        dx = None
-        m, n = num.m, num.n
-        if 0 < m <= n:
-            try:
-                w = np.linalg.solve(jac @ jac.transpose(0, 2, 1), f[:, :, None])
-                dx = -(jac.transpose(0, 2, 1) @ w)[:, :, 0]
-            except np.linalg.LinAlgError:
-                dx = None
-        if dx is None:
-            dx = np.array([min_norm_step(j, v) for j, v in zip(jac, f)])
-        else:  # rows where the normal equations fail their check: min_norm_step's lstsq
-            bad = ~(np.all(np.isfinite(dx), axis=1) & (
-                np.linalg.norm((jac @ dx[:, :, None])[:, :, 0] + f, axis=1)
-                <= 1e-6 * (np.linalg.norm(f, axis=1) + 1e-300)))
-            for r in np.flatnonzero(bad):
-                dx[r] = np.linalg.lstsq(jac[r], -f[r], rcond=None)[0]
+        dx = min_norm_steps(jac, f)
         x = X[active] + dx
         if clip:
             x = np.clip(x, num.lo, num.hi)
@@ -617,7 +635,7 @@ def project_many(num: NumericSystem, X0: np.ndarray) -> list:
     once."""
     with np.errstate(all="ignore"):
         X = newton_polish_many(num, np.clip(X0, num.lo, num.hi), 25, clip=True)
-        return [accept(num, x) for x in X]
+        return accept_many(num, X)
 
 
 def accept(num: NumericSystem, x: np.ndarray) -> Optional[np.ndarray]:
@@ -625,6 +643,24 @@ def accept(num: NumericSystem, x: np.ndarray) -> Optional[np.ndarray]:
     if np.all(np.isfinite(x)) and num.residual(x) < RESIDUAL and num.inside(x, INSIDE):
         return np.clip(x, num.lo, num.hi)
     return None
+
+
+def accept_many(num: NumericSystem, X: np.ndarray) -> list:
+    """accept() of each row of X, the residuals and ranges of all rows measured at once
+    (Newton's points from a crossing's 60 starts: a third of the time their checks one
+    by one took); the system's inequalities, where it has any, row by row."""
+    X = np.asarray(X, dtype=float)
+    if not len(X) or not hasattr(num, "FJ_many"):
+        return [accept(num, x) for x in X]
+    ok = np.all(np.isfinite(X), axis=1)
+    if num.m:
+        with np.errstate(all="ignore"):
+            f = num.FJ_many(np.where(ok[:, None], X, 0.0))[0]
+        ok &= np.max(np.abs(f), axis=1) < RESIDUAL
+    ok &= np.all((X >= num.lo - INSIDE) & (X <= num.hi + INSIDE), axis=1)
+    return [np.clip(x, num.lo, num.hi) if good and (not num.inequalities or
+                                                     num.inside(x, INSIDE)) else None
+            for x, good in zip(X, ok)]
 
 
 def _across_sign(num: NumericSystem, y: np.ndarray) -> np.ndarray:

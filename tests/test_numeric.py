@@ -469,6 +469,33 @@ def test_polynomial_evaluation_equals_lambdified_code(name, monkeypatch):
                                numeric.min_norm_step(dense, fe), rtol=1e-8, atol=1e-10)
 
 
+def test_batched_min_norm_steps_are_each_rows_step():
+    """min_norm_steps (the seeds' and crossings' Newton, all rows at once) against
+    min_norm_step row by row: regular rows, a row whose J Jᵀ is exactly singular (two
+    equal rows of J, or J = 0: the batch's solve fails, those rows take least squares and
+    the others are still solved at once), and an over-determined stack."""
+    from mbsl.numeric import min_norm_step, min_norm_steps
+
+    rng = np.random.default_rng(7)
+    jac = rng.standard_normal((6, 3, 5))
+    f = rng.standard_normal((6, 3))
+    for singular in ([], [2], [2, 4], list(range(6))):
+        j = jac.copy()
+        for r in singular:
+            j[r, 1] = j[r, 0] if r != 4 else 0.0
+            if r == 4:
+                j[r] = 0.0
+        steps = min_norm_steps(j, f)
+        for r in range(6):
+            expected = min_norm_step(j[r], f[r])
+            assert np.allclose(steps[r], expected, rtol=1e-12, atol=1e-12), (singular, r)
+            if r in singular and r != 4:  # the least-squares step: J dx = -f where it can
+                assert np.allclose(j[r].T @ (j[r] @ steps[r] + f[r]), 0, atol=1e-10)
+    tall = rng.standard_normal((4, 6, 5))
+    assert np.allclose(min_norm_steps(tall, f[:4].repeat(2, axis=1)),
+                       [min_norm_step(a, b) for a, b in zip(tall, f[:4].repeat(2, axis=1))])
+
+
 def test_non_polynomial_equations_are_lambdified():
     import sympy
 
