@@ -76,9 +76,9 @@ from typing import Callable, Optional
 import numpy as np
 
 from .nearby import SortedPoints, connected, pairs_within
-from .numeric import (INSIDE, LARGE, RESIDUAL, NumericSystem, accept, lapack, min_norm_step,
-                      lu_sign, newton_polish, newton_polish_many, numeric_rank, project,
-                      project_many, solve_sign, square_step)
+from .numeric import (INSIDE, LARGE, RESIDUAL, NumericSystem, accept, accept_many, lapack,
+                      lu_sign, min_norm_step, min_norm_steps, newton_polish, newton_polish_many,
+                      numeric_rank, project, project_many, solve_sign, square_step)
 
 DUPLICATE = 1e-6  # distinct isolated points are farther apart than this
 
@@ -147,9 +147,71 @@ class _Stages:
         self.usable = len(mult) > 0 and len(self.rank_rows) > 0 and len(self.q) > 0
 
     def seed(self, x0: np.ndarray) -> Optional[np.ndarray]:
+        return self._seed_one(x0) if self.usable else None
+
+    def seed_many(self, X0: np.ndarray) -> list:
+        """The seed from each row of X0 (or None), the Newton steps of all rows at once as
+        project_many's (one at a time: 0.5 ms a seed on the 3R arm, 105 of them); rows one
+        by one for a system of more than LARGE variables (newton_polish_many's sparse
+        steps)."""
+        X0 = np.asarray(X0, dtype=float)
         if not self.usable:
+            return [None] * len(X0)
+        num = self.num
+        if num.n > LARGE or not hasattr(num, "FJ_many"):
+            return [self._seed_one(x0) for x0 in X0]
+        q, mult, phi = self.q, self.mult, self.phi
+        X = np.clip(X0, num.lo, num.hi)
+        alive = np.ones(len(X), dtype=bool)
+        active = np.arange(len(X))
+        with np.errstate(all="ignore"):
+            for _ in range(25):  # the configuration: Φ, limits, sections over q
+                if not len(active):
+                    break
+                f, jac = num.FJ_many(X[active])
+                f = f[:, phi]
+                going = np.max(np.abs(f), axis=1, initial=0.0) >= 1e-12
+                active, f, jac = active[going], f[going], jac[going]
+                if not len(active):
+                    break
+                dx = min_norm_steps(jac[:, phi][:, :, q], f)
+                X[np.ix_(active, q)] = np.clip(X[np.ix_(active, q)] + dx, num.lo[q], num.hi[q])
+                finite = np.all(np.isfinite(X[active]), axis=1)
+                alive[active[~finite]] = False
+                active = active[finite]
+            rows = np.flatnonzero(alive)
+            out: list = [None] * len(X)
+            if not len(rows):
+                return out
+            f, jac = num.FJ_many(X[rows])
+            kept = []
+            for r, fr, jr in zip(rows, f, jac):
+                xi = self._multipliers(X[r], fr, jr)
+                if xi is not None:
+                    X[r, mult] = xi
+                    kept.append(r)
+            if kept:
+                polished = newton_polish_many(num, X[kept], 25, clip=True)
+                for r, z in zip(kept, accept_many(num, polished)):
+                    out[r] = z
+        return out
+
+    def _multipliers(self, x: np.ndarray, f: np.ndarray, jac: np.ndarray) -> Optional[np.ndarray]:
+        """At a configuration x (F(x) = f, J(x) = jac), the unit ξ that best solves the
+        rank rows, ξ1 >= 0; None where x is not on Φ or no rank row is linear in ξ."""
+        if np.max(np.abs(f[self.phi]), initial=0.0) > 1e-9:
             return None
-        num, q, mult = self.num, self.q, self.mult
+        # the rows linear in ξ (the rank conditions; not the normalization): F = A ξ
+        a = jac[np.ix_(self.rank_rows, self.mult)]
+        fr = f[self.rank_rows]
+        linear = np.abs(fr - a @ x[self.mult]) <= 1e-9 * (1 + np.abs(fr))
+        if not linear.any():
+            return None
+        xi = np.linalg.svd(a[linear])[2][-1]
+        return -xi if xi[0] < 0 else xi  # ξ and -ξ solve the same system: ξ1 >= 0
+
+    def _seed_one(self, x0: np.ndarray) -> Optional[np.ndarray]:
+        num, q = self.num, self.q
         x = np.clip(x0, num.lo, num.hi)
         for _ in range(25):
             f = num.F(x)[self.phi]
@@ -159,18 +221,11 @@ class _Stages:
             x[q] = np.clip(x[q] + dx, num.lo[q], num.hi[q])
             if not np.all(np.isfinite(x)):
                 return None
-        if np.max(np.abs(num.F(x)[self.phi]), initial=0.0) > 1e-9:
+        f, jac = num.FJ(x)
+        xi = self._multipliers(x, f, jac)
+        if xi is None:
             return None
-        # the rows linear in ξ (the rank conditions; not the normalization): F = A ξ
-        f = num.F(x)
-        a = num.J(x)[np.ix_(self.rank_rows, mult)]
-        linear = np.abs(f[self.rank_rows] - a @ x[mult]) <= 1e-9 * (1 + np.abs(f[self.rank_rows]))
-        if not linear.any():
-            return None
-        xi = np.linalg.svd(a[linear])[2][-1]
-        if xi[0] < 0:  # ξ and -ξ solve the same system: ξ1 >= 0
-            xi = -xi
-        x[mult] = xi
+        x[self.mult] = xi
         return accept(num, newton_polish(num, x, 25, clip=True))
 
 
@@ -338,28 +393,62 @@ def _tangent_sign(J: np.ndarray, previous: Optional[np.ndarray]) -> tuple[np.nda
     return t, _orientation(J, t)
 
 
+#: correct(tangent=True) takes the tangent from its last Newton step's matrix where that
+#: step moved the point less than this (max norm): the tangent is then off by about J's
+#: change over it (3e-6 at most on the 3R arm). A step that lands on the set is short
+#: where F curves along it, but not where F is linear along it and J is not (x (1 + y)
+#: along x; the rank rows along ξ): there the tangent is made at the point reached
+TANGENT_STEP = 1e-6
+
+
 def correct(num: NumericSystem, y: np.ndarray, t: np.ndarray, iterations: int = 10,
-            jacobian: bool = False):
+            jacobian: bool = False, tangent: bool = False):
     """Newton on F = 0, t.(y - y0) = 0 from the predicted point y0; None if it diverges.
     With jacobian, (y, J(y)), J evaluated with F at the last iterate (the walk's tangent
-    needs it), or None."""
+    needs it), or None. With tangent, (y, J(y), t', sign): t' and sign are
+    _tangent_sign(J, t), the tangent oriented along t and the sign of det [J; t'], from
+    the last Newton step's matrix [J(y_k); t] where the step from y_k was below
+    TANGENT_STEP (each step solves for e_n too, one factorization for both: the walk's
+    tangent was a third of its solves), else from J(y)."""
     y0 = y.copy()
     m = num.m
-    rhs = np.empty(m + 1)
+    both = tangent and m + 1 == num.n  # [J; t] is square: one solve for the step and e_n
+    rhs = np.zeros((m + 1, 2)) if both else np.empty(m + 1)
+    step_rhs = rhs[:, 0] if both else rhs
+    if both:
+        rhs[m, 1] = 1.0
+    last = None  # (matrix, its solution for e_n, the step) of the last Newton step
     for _ in range(iterations):
         f, A = num.FJ(y, extra=1)  # A = [J(y); t]
         g = float(t @ (y - y0))
-        if (not m or max(f.max(), -f.min()) < 1e-12) and abs(g) < 1e-12:
-            return (y, A[:m]) if jacobian else y
+        if (not m or np.abs(f).max() < 1e-12) and abs(g) < 1e-12:
+            if not tangent:
+                return (y, A[:m]) if jacobian else y
+            if last is not None and np.abs(last[2]).max() < TANGENT_STEP:
+                v = last[1]
+                size = math.sqrt(v @ v)
+                if size < 1e6:  # (False for nan), as _tangent_sign's fast path
+                    return y, A[:m], v / size, float(np.linalg.slogdet(last[0])[0])
+            return (y, A[:m]) + _tangent_sign(A[:m], t)
         A[m] = t
-        np.negative(f, out=rhs[:m])
-        rhs[m] = -g
-        y = y + square_step(A, rhs)
-        if not np.isfinite(y).all():
+        np.negative(f, out=step_rhs[:m])
+        step_rhs[m] = -g
+        last = None
+        if both:
+            try:
+                solved = np.linalg.solve(A, rhs)
+            except np.linalg.LinAlgError:
+                solved = None
+            if solved is not None and np.isfinite(solved).all():
+                last = (A, solved[:, 1], solved[:, 0])
+        y = y + (last[2] if last is not None else square_step(A, step_rhs))
+        if not math.isfinite(y @ y):  # (an iterate beyond 1e154: diverged as well)
             return None
     f, J = num.FJ(y)
     if m and not abs(f).max() < RESIDUAL:
         return None
+    if tangent:
+        return (y, J) + _tangent_sign(J, t)
     return (y, J) if jacobian else y
 
 
@@ -511,12 +600,25 @@ class _Traced:
         return (self.tree is not None and self.tree.any_within(x, r)) or \
             (self.recent is not None and self.recent.any_within(x, r))
 
+    def distance_bound(self, x: np.ndarray, r: float) -> float:
+        """min(distance from x to the nearest traced point, r)."""
+        for points in (self.tree, self.recent):
+            if points is not None:  # (the second asked within the first's answer)
+                r = points.distance_bound(x, r)
+        return r
+
 
 def _orientation(J: np.ndarray, t: np.ndarray) -> float:
     """Sign of det [J; t]: it changes where the walk crosses another branch."""
     if J.shape[0] != J.shape[1] - 1:
         return 0.0
     return float(np.sign(np.linalg.det(np.vstack([J, t]))))
+
+
+#: walk() asks how far the traced points are up to this many steps h (more than 0.5: it
+#: looks for those within 0.5 h): farther ones are not measured, and the walk measures
+#: again once it has come that far
+CLEAR = 4.0
 
 
 def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _Traced,
@@ -533,6 +635,7 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
     step = top
     closing = (0.75 * h) ** 2  # back within 0.75 h of the start: closed
     hits = 0
+    clear = 0.0  # how much farther the walk stays off the traced points (below)
     sign = _orientation(num.J(x0), t0)
     # LU factors need the square [J; t]: with dependent equations (two section equations
     # that cut one freedom, say) J has n rows, not n - 1, and correct() takes its steps
@@ -543,11 +646,13 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
         predicted = x + step * t + (0.5 * step * step) * bend
         if frozen is not None:
             y = _chord(num, predicted, t, frozen)
-        if y is None:
+        if y is None and frozen is not None:
             corrected = correct(num, predicted, t, jacobian=True)
             y, Jy = corrected if corrected is not None else (None, None)
-            if frozen is not None:
-                frozen.lu = None
+            frozen.lu = None
+        elif y is None:  # the tangent with the point (correct's last matrix)
+            corrected = correct(num, predicted, t, tangent=True)
+            y, _, t_new, new_sign = corrected if corrected is not None else (None,) * 4
         if y is not None:
             d = y - x
             chord = math.sqrt(d @ d)
@@ -558,8 +663,6 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
         if ok:
             if frozen is not None:
                 t_new, new_sign = _frozen_tangent(num, y, Jy, t, frozen)
-            else:
-                t_new, new_sign = _tangent_sign(Jy, t)
             ok = t_new @ t > 0.5  # no jump to another branch
         if not ok:
             step /= 2
@@ -589,7 +692,13 @@ def walk(num: NumericSystem, x0: np.ndarray, t0: np.ndarray, h: float, traced: _
         if len(own) + len(out) > 3 and back @ back < closing:
             out.append(own[0].copy())
             return out, "closed"
-        if traced.near(y, 0.5 * h):
+        # traced.near(y, 0.5 h), asked only where the walk may have come that near: a point
+        # at distance d from every traced point keeps the walk farther than 0.5 h from them
+        # for the next d - 0.5 h of its chords (traced does not change during a walk)
+        clear -= chord
+        if clear <= 0.0:
+            clear = traced.distance_bound(y, CLEAR * h) - 0.5 * h
+        if clear <= 0.0:
             hits += 1
             if hits >= 3:
                 return out, "joined a traced curve"
@@ -656,12 +765,33 @@ def trace_curve(num: NumericSystem, x0: np.ndarray, h: float, traced: _Traced,
 
 
 #: a third singular value of J below this share of the largest at a crossing: a second
-#: crossing within a step (branch_seeds)
+#: crossing within a step (branch_starts)
 THIRD = 1e-2
 
 
-def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> list:
-    """Points on the other branches through a crossing just after x (walking along t).
+def seeds_from(num: NumericSystem, groups: list) -> list:
+    """For each group (points, starts): its points, then the points on the set that
+    Newton reaches from its starts (within 10 steps, in the ranges). The starts of all
+    groups in one newton_polish_many (each iteration's cost is mostly fixed: a curve's
+    crossings and ends one call each took a fifth of the 3R arm's trace)."""
+    sizes = [len(starts) for _, starts in groups]
+    reached: list = []
+    if sum(sizes):
+        with np.errstate(all="ignore"):
+            polished = newton_polish_many(
+                num, np.vstack([starts for _, starts in groups if len(starts)]), 10)
+        reached = accept_many(num, polished)
+    out, at = [], 0
+    for (points, _), size in zip(groups, sizes):
+        out.append(list(points) + [z for z in reached[at:at + size] if z is not None])
+        at += size
+    return out
+
+
+def branch_starts(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> np.ndarray:
+    """Starts for Newton towards the other branches through a crossing just after x
+    (walking along t), as an array of rows (none where the crossing has no second
+    direction).
 
     Near a simple crossing the Jacobian has a second small singular value; its right
     singular vector v, with t, spans the tangents of both branches. Predict at distances
@@ -680,7 +810,7 @@ def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> 
         (lambda w: w - (w @ t) * t)(basis[0] if abs(basis[0] @ t) < abs(basis[1] @ t)
                                     else basis[1])
     if np.linalg.norm(v) < 1e-9:
-        return []
+        return np.zeros((0, num.n))
     v = v / np.linalg.norm(v)
     across = [v]
     # s[k] belongs to vt[k]: with one null direction (J of n - 1 rows), vt[-3] is the
@@ -692,16 +822,18 @@ def branch_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> 
     # at 3h, and at 6h and 12h too: where the branches meet at a small angle, the points
     # 3h out on the other one are within h of the curve walked, and the caller drops them
     # (the 3-RPS lost two short curves so, which a chance seed had found)
-    starts = [centre + sgn * r * h * (np.cos(angle) * t + np.sin(angle) * u)
-              for u in across for r in (3, 6, 12) for angle in np.linspace(0, np.pi, 7)[1:-1]
-              for sgn in (1.0, -1.0)]
-    with np.errstate(all="ignore"):  # Newton from all of them at once
-        polished = newton_polish_many(num, np.array(starts), 10)
-    return [z for z in (accept(num, y) for y in polished) if z is not None]
+    angles = np.linspace(0, np.pi, 7)[1:-1]
+    ring = np.array([np.cos(angle) * t + np.sin(angle) * u for u in across for angle in angles])
+    # by u, then r, then the angle, then the sign
+    rows, scale = zip(*[(i * len(angles) + a, sgn * r * h) for i in range(len(across))
+                        for r in (3, 6, 12) for a in range(len(angles)) for sgn in (1.0, -1.0)])
+    return centre + np.array(scale)[:, None] * ring[list(rows)]
 
 
-def end_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> list:
-    """Points on the curves that start where a walk left the ranges at x (along t).
+def end_starts(num: NumericSystem, x: np.ndarray, t: np.ndarray,
+               h: float) -> tuple[list, np.ndarray]:
+    """Points on the curves that start where a walk left the ranges at x (along t), and
+    starts for Newton towards the others:
 
     - the same configuration with -ξ when a multiplier sits at a bound (ξ1 = 0): the
       system is invariant under ξ -> -ξ, so the curve goes on, in the ranges, there;
@@ -721,13 +853,10 @@ def end_seeds(num: NumericSystem, x: np.ndarray, t: np.ndarray, h: float) -> lis
     w = vt[-2] if abs(vt[-2] @ t) < abs(vt[-1] @ t) else vt[-1]
     v = w - (w @ t) * t
     if np.linalg.norm(v) < 1e-9:
-        return out
+        return out, np.zeros((0, num.n))
     v = v / np.linalg.norm(v)
-    starts = [x + 3 * h * (np.cos(angle) * t + np.sin(angle) * v)  # not +-t: the curve
-              for angle in np.pi / 4 * np.array([1, 2, 3, 5, 6, 7])]
-    with np.errstate(all="ignore"):  # Newton from all of them at once
-        polished = newton_polish_many(num, np.array(starts), 10)
-    return out + [z for z in (accept(num, y) for y in polished) if z is not None]
+    return out, np.array([x + 3 * h * (np.cos(angle) * t + np.sin(angle) * v)  # not +-t
+                          for angle in np.pi / 4 * np.array([1, 2, 3, 5, 6, 7])])
 
 
 # ----------------------------------------------------------------- faces
@@ -926,8 +1055,8 @@ def _pairs_within(points: np.ndarray, owner: np.ndarray, radius: float) -> np.nd
 def follow(num: NumericSystem, x: np.ndarray, step: float, traced: _Traced,
            stops: Optional[Counter] = None) -> list[np.ndarray]:
     """The curve through x (a point of local dimension 1 not on a traced curve), then the
-    curves that meet it: the branches through its crossings (branch_seeds) and through
-    the points where it leaves the ranges (end_seeds), and theirs in turn. Each curve is
+    curves that meet it: the branches through its crossings (branch_starts) and through
+    the points where it leaves the ranges (end_starts), and theirs in turn. Each curve is
     added to traced; the curves in the order they were walked."""
     out: list = []
     queue = [x]
@@ -942,12 +1071,10 @@ def follow(num: NumericSystem, x: np.ndarray, step: float, traced: _Traced,
             stops.update(why)
         out.append(curve)
         traced.add(curve)
-        for xc, tc in crossings:
-            queue.extend(z for z in branch_seeds(num, xc, tc, step)
-                         if not traced.near(z, step))
-        for xe, te in ends:
-            queue.extend(z for z in end_seeds(num, xe, te, step)
-                         if not traced.near(z, step))
+        groups = [([], branch_starts(num, xc, tc, step)) for xc, tc in crossings] + \
+            [end_starts(num, xe, te, step) for xe, te in ends]
+        for seeds in seeds_from(num, groups):
+            queue.extend(z for z in seeds if not traced.near(z, step))
     return out
 
 
@@ -970,7 +1097,8 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
     dimension: Optional[int] = None
     span = np.where(num.hi > num.lo, num.hi - num.lo, 0.0)
     stages = _Stages(num)
-    later: list[np.ndarray] = []  # the two-stage seeds
+    failed: list[int] = []  # the random points whose projection failed
+    later: list[np.ndarray] = []  # their two-stage seeds
     reached = 0  # random points from which some way reached the set
     plain = [0, 0]  # projections of the random point itself: tries, successes
     squares = [0, 0]  # of which by Levenberg-Marquardt (numeric.project's fallback)
@@ -1029,14 +1157,15 @@ def trace(num: NumericSystem, n_seeds: int = 200, step: float = 0.05, seed: int 
                 plain[1] += 1
             if y is not None:
                 consider(y)
-        x = None
         if len(converged) == before:  # the point's own projection found nothing
-            x = stages.seed(x0)
-            if x is not None:
-                later.append(x)
-        reached += x is not None or len(converged) > before
+            failed.append(i)
+        else:
+            reached += 1
         if bar:
             bar.update(1)
+    if failed:  # their two-stage seeds, all at once
+        later = [x for x in stages.seed_many(starts[failed]) if x is not None]
+        reached += len(later)
     for x in later:
         consider(x)
     if bar:

@@ -8,7 +8,7 @@ j2 = 0.5). In the space of all variables the curves do not meet: at a crossing
 configuration dPhi_z loses two ranks, and the two curves' multipliers differ there (the
 set holds the whole circle of unit multipliers in that two-dimensional null space); the
 walk sees the crossing as a sign change of det [J; t] and Newton from points around it
-(trace.branch_seeds) reaches the other curve.
+(trace.branch_starts) reaches the other curve.
 """
 
 from __future__ import annotations
@@ -109,7 +109,7 @@ def test_from_one_point_of_a_wrist_circle_the_crossings_lead_to_every_circle(num
 
 # ------------------------------------------- two crossings closer than a step (3-RPS)
 #: a point of the 3-RPS's arc of interior singularities (stroke 2 from its limit 2 down
-#: to 1.8, c_p2 from 0 to 0.68) that the trace missed before branch_seeds looked along a
+#: to 1.8, c_p2 from 0 to 0.68) that the trace missed before branch_starts looked along a
 #: third small singular direction: CUIK's boxes held it (`trace --compare` found it by
 #: Newton from a box's centre; `follow` from there walks the arc). The arc leaves the
 #: limit curve p2 = 2 where a circle of multipliers crosses that curve 0.008 away, two
