@@ -40,27 +40,27 @@ class SortedPoints:
 
     def any_within(self, x: np.ndarray, r: float) -> bool:
         """Is some point at Euclidean distance at most r from x?"""
-        k = x[self.axis]
-        w = _widened(r)
-        a = int(self.keys.searchsorted(k - w, side="left"))
-        b = int(self.keys.searchsorted(k + w, side="right"))
-        if a >= b:
-            return False
-        d = self.points[a:b] - x
-        return bool(np.einsum("ij,ij->i", d, d).min() <= r * r)
+        squares = self._squares(x, r)
+        return squares is not None and bool(squares.min() <= r * r)
 
     def distance_bound(self, x: np.ndarray, r: float) -> float:
         """min(distance from x to the nearest point, r): the distance itself where it is at
         most r (that point's widest coordinate is within r of x's, in the window), r where
         the window is empty or farther (every point outside it is farther than r)."""
+        squares = self._squares(x, r)
+        return r if squares is None else min(float(np.sqrt(squares.min())), r)
+
+    def _squares(self, x: np.ndarray, r: float):
+        """The squared distances from x of the points whose widest coordinate is within r
+        of x's (a window found by bisection), or None where there are none."""
         k = x[self.axis]
         w = _widened(r)
         a = int(self.keys.searchsorted(k - w, side="left"))
         b = int(self.keys.searchsorted(k + w, side="right"))
         if a >= b:
-            return r
+            return None
         d = self.points[a:b] - x
-        return min(float(np.sqrt(np.einsum("ij,ij->i", d, d).min())), r)
+        return np.einsum("ij,ij->i", d, d)
 
 
 def pairs_within(points: np.ndarray, radius: float) -> np.ndarray:

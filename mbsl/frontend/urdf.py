@@ -594,7 +594,7 @@ class _Writer:
         # = body frame · R, origin = body origin + body frame · t
         body, rot, pos = "ground", IDENTITY, [0.0, 0.0, 0.0]
         base_el = self.links[self.base].element
-        self.emit("", base_el, f"the base: its frame is ground's")
+        self.emit("", base_el, "the base: its frame is ground's")
         mimics = []
         c_tip = None  # C of the tip's body
         unlimited = []

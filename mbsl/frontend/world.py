@@ -74,7 +74,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Optional
 
-from ..errors import Diagnostic, MbslError, Note, Span
+from ..errors import Diagnostic, MbslError, Span
 from .urdf import (IDENTITY, _apply, _matmul, _note, _transpose, _Names, _axis_rotation,
                    _cross, num, vec)
 
@@ -1114,7 +1114,6 @@ class _Writer:
                 self.hold_still(j)
         ground = w.links[0].name
         names = _Names()
-        by_name = {l.name: l for l in w.links}
         # fix joints fold links into bodies: placement[link] = (root link, R, t)
         placement = {l.name: (l.name, [r[:] for r in IDENTITY], [0.0, 0.0, 0.0])
                      for l in w.links}
