@@ -381,6 +381,13 @@ class NumericSystem:
             jac[:, self._rows, self._cols] = table[self.m:].T
         return table[:self.m].T, jac
 
+    def F_many(self, X: np.ndarray) -> np.ndarray:
+        """F at each row of X, (k, m): FJ_many's residuals, without its dense Jacobians
+        where the equations are polynomials (k x 140 x 141 on the Panda)."""
+        if self._poly is not None:
+            return self._poly.values_many(np.asarray(X, dtype=float))[0]
+        return self.FJ_many(X)[0]
+
     def index(self, name: str) -> int:
         return self.names.index(name)
 
@@ -476,6 +483,34 @@ def solve_sign(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     return lapack().dgetrs(lu, piv, b)[0], lu_sign(lu, piv)
 
 
+def lstsq_solution(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """np.linalg.lstsq(a, b, rcond=None)[0], the minimum-norm least-squares solution; for
+    a matrix of more than LARGE columns by LAPACK's gelsy (a complete orthogonal
+    factorization, QR with column pivoting) at numpy's cut-off (rank: the singular
+    values above eps max(m, n) of the largest) instead of the SVD's gelsd: 0.63 against
+    2.2 ms at the Panda's 140 x 141, 0.18 against 0.63 at its 74 x 77 configuration rows,
+    the same solution to 1e-11 at a regular point (a third of its section's trace was
+    least squares, at the degenerate points of its seeds' Newton)."""
+    if a.shape[1] <= LARGE:
+        return np.linalg.lstsq(a, b, rcond=None)[0]
+    from scipy.linalg import lstsq
+    return lstsq(a, b, cond=np.finfo(float).eps * max(a.shape), lapack_driver="gelsy",
+                 check_finite=False)[0]
+
+
+def solve_normal(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """solve(a, b) for a symmetric positive definite a (the normal equations J Jᵀ); for
+    more than LARGE rows by Cholesky (LAPACK's posv: half of getrf's work). LinAlgError
+    where a is not numerically positive definite, as where LU meets a zero pivot (the
+    caller then takes least squares)."""
+    if len(a) <= LARGE:
+        return np.linalg.solve(a, b)
+    _, x, info = lapack().dposv(a, b)
+    if info != 0:
+        raise np.linalg.LinAlgError("not positive definite")
+    return x
+
+
 _RANGES: dict = {}
 
 
@@ -502,7 +537,7 @@ def square_step(a: np.ndarray, b: np.ndarray, limit: float = np.inf) -> np.ndarr
             x = None
         if x is not None and np.isfinite(x).all() and not np.abs(x).max() > limit:
             return x
-    return np.linalg.lstsq(a, b, rcond=None)[0]
+    return lstsq_solution(a, b)
 
 
 def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -517,13 +552,13 @@ def min_norm_step(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
     if 0 < m <= n:
         try:
             normal = jac @ jac.T
-            dx = -(jac.T @ solve(normal.toarray() if sparse else normal, f))
+            dx = -(jac.T @ solve_normal(normal.toarray() if sparse else normal, f))
         except np.linalg.LinAlgError:
             dx = None
         if dx is not None and np.all(np.isfinite(dx)) and \
                 np.linalg.norm(jac @ dx + f) <= 1e-6 * (np.linalg.norm(f) + 1e-300):
             return dx
-    return np.linalg.lstsq(jac.toarray() if sparse else jac, -f, rcond=None)[0]
+    return lstsq_solution(jac.toarray() if sparse else jac, -f)
 
 
 def sparse_min_norm_step(num: NumericSystem, entries: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -534,7 +569,7 @@ def sparse_min_norm_step(num: NumericSystem, entries: np.ndarray, f: np.ndarray)
     m, n = num.m, num.n
     if 0 < m <= n:
         try:
-            dx = -num.JT_times(entries, solve(num.normal_matrix(entries), f))
+            dx = -num.JT_times(entries, solve_normal(num.normal_matrix(entries), f))
         except np.linalg.LinAlgError:
             dx = None
         if dx is not None and np.all(np.isfinite(dx)) and \
@@ -542,7 +577,7 @@ def sparse_min_norm_step(num: NumericSystem, entries: np.ndarray, f: np.ndarray)
             return dx
     jac = np.zeros((m, n))
     jac[num._rows, num._cols] = entries
-    return np.linalg.lstsq(jac, -f, rcond=None)[0]
+    return lstsq_solution(jac, -f)
 
 
 def newton_polish(num: NumericSystem, x: np.ndarray, iterations: int = 8,
@@ -594,7 +629,7 @@ def min_norm_steps(jac: np.ndarray, f: np.ndarray) -> np.ndarray:
         np.linalg.norm((jac @ dx[:, :, None])[:, :, 0] + f, axis=1)
         <= 1e-6 * (np.linalg.norm(f, axis=1) + 1e-300)))
     for r in np.flatnonzero(bad):
-        dx[r] = np.linalg.lstsq(jac[r], -f[r], rcond=None)[0]
+        dx[r] = lstsq_solution(jac[r], -f[r])
     return dx
 
 
@@ -650,12 +685,12 @@ def accept_many(num: NumericSystem, X: np.ndarray) -> list:
     (Newton's points from a crossing's 60 starts: a third of the time their checks one
     by one took); the system's inequalities, where it has any, row by row."""
     X = np.asarray(X, dtype=float)
-    if not len(X) or not hasattr(num, "FJ_many"):
+    if not len(X) or not hasattr(num, "F_many"):
         return [accept(num, x) for x in X]
     ok = np.all(np.isfinite(X), axis=1)
     if num.m:
         with np.errstate(all="ignore"):
-            f = num.FJ_many(np.where(ok[:, None], X, 0.0))[0]
+            f = num.F_many(np.where(ok[:, None], X, 0.0))
         ok &= np.max(np.abs(f), axis=1) < RESIDUAL
     ok &= np.all((X >= num.lo - INSIDE) & (X <= num.hi + INSIDE), axis=1)
     return [np.clip(x, num.lo, num.hi) if good and (not num.inequalities or

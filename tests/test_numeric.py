@@ -496,6 +496,35 @@ def test_batched_min_norm_steps_are_each_rows_step():
                        [min_norm_step(a, b) for a, b in zip(tall, f[:4].repeat(2, axis=1))])
 
 
+@pytest.mark.parametrize("n", [8, 80, 141])
+def test_least_squares_and_normal_solves_of_large_systems(n):
+    """lstsq_solution is numpy's minimum-norm least squares (by gelsy above LARGE
+    columns): on a full-rank wide matrix, on one with dependent rows (the step is J⁺ f:
+    orthogonal to J's null space) and on a tall inconsistent one; solve_normal is the
+    solve of a positive definite system, and fails as LU does where a pivot is 0."""
+    from mbsl.numeric import lstsq_solution, solve_normal
+
+    rng = np.random.default_rng(n)
+    wide = rng.standard_normal((n - 1, n))
+    b = rng.standard_normal(n - 1)
+    deficient = wide.copy()
+    deficient[1] = 2 * deficient[0]  # rank n - 2
+    tall = rng.standard_normal((n + 5, n))
+    for a, rhs in ((wide, b), (deficient, b), (tall, rng.standard_normal(n + 5))):
+        x = lstsq_solution(a, rhs)
+        expected = np.linalg.lstsq(a, rhs, rcond=None)[0]
+        assert np.allclose(x, expected, rtol=1e-9, atol=1e-9)
+        assert np.allclose(a.T @ (a @ x - rhs), 0, atol=1e-8)  # a least-squares point
+    null = np.linalg.svd(deficient)[2][-2:]  # the minimum-norm one: no null component
+    assert np.allclose(null @ lstsq_solution(deficient, b), 0, atol=1e-9)
+    normal = wide @ wide.T
+    assert np.allclose(solve_normal(normal, b), np.linalg.solve(normal, b), rtol=1e-9)
+    singular = normal.copy()
+    singular[1] = singular[:, 1] = 0.0  # J's row 1 zero: its pivot exactly 0
+    with pytest.raises(np.linalg.LinAlgError):
+        solve_normal(singular, b)
+
+
 def test_non_polynomial_equations_are_lambdified():
     import sympy
 
