@@ -15,6 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
+#: a window of more points than this is filtered by up to FILTERS more coordinates first
+#: (the points within r of x are within r of it in every coordinate)
+WINDOW = 48
+FILTERS = 3
 PAIRS_CHUNK = 1 << 18  # candidate pairs measured at once by pairs_within (memory bound)
 
 
@@ -30,10 +34,15 @@ class SortedPoints:
 
     def __init__(self, points: np.ndarray):
         points = np.asarray(points, dtype=float)
-        self.axis = int(np.argmax(np.ptp(points, axis=0))) if len(points) else 0
+        spread = np.ptp(points, axis=0) if len(points) else np.zeros(points.shape[1:])
+        widest = np.argsort(-spread, kind="stable")
+        self.axis = int(widest[0]) if len(widest) else 0
         order = np.argsort(points[:, self.axis], kind="stable")
         self.points = points[order]
         self.keys = self.points[:, self.axis].copy()
+        # the next widest coordinates, in the same order: a large window is filtered by
+        # them, one after the other, before distances are measured
+        self.filters = [(int(k), self.points[:, k].copy()) for k in widest[1:1 + FILTERS]]
 
     def __len__(self) -> int:
         return len(self.points)
@@ -59,7 +68,17 @@ class SortedPoints:
         b = int(self.keys.searchsorted(k + w, side="right"))
         if a >= b:
             return None
-        d = self.points[a:b] - x
+        if b - a <= WINDOW:
+            d = self.points[a:b] - x
+        else:  # (607 points a window on average on the Panda's section, in 141 variables)
+            keep = np.arange(a, b)
+            for k, keys in self.filters:
+                keep = keep[np.abs(keys[keep] - x[k]) <= w]
+                if len(keep) <= WINDOW:
+                    break
+            if not len(keep):
+                return None
+            d = self.points[keep] - x
         return np.einsum("ij,ij->i", d, d)
 
 

@@ -37,8 +37,10 @@ def test_pairs_within_is_brute_force(k, monkeypatch):
         monkeypatch.undo()
 
 
+@pytest.mark.parametrize("window", [48, 0, 10 ** 9])  # windows filtered: some, all, none
 @pytest.mark.parametrize("k", range(4))
-def test_any_within_is_brute_force(k):
+def test_any_within_is_brute_force(k, window, monkeypatch):
+    monkeypatch.setattr(nearby, "WINDOW", window)
     points = _clouds()[k]
     index = SortedPoints(points)
     rng = np.random.default_rng(k)
@@ -50,10 +52,12 @@ def test_any_within_is_brute_force(k):
             assert index.any_within(x, r) == bool(np.min(np.einsum("ij,ij->i", d, d)) <= r * r)
 
 
+@pytest.mark.parametrize("window", [48, 0])
 @pytest.mark.parametrize("k", range(4))
-def test_distance_bound_is_brute_force(k):
+def test_distance_bound_is_brute_force(k, window, monkeypatch):
     """min(nearest distance, r): the distance itself up to r (trace's walk skips its
     'near a traced curve?' queries by it), r beyond."""
+    monkeypatch.setattr(nearby, "WINDOW", window)
     points = _clouds()[k]
     index = SortedPoints(points)
     rng = np.random.default_rng(10 + k)
