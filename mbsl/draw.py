@@ -98,15 +98,6 @@ class Scene:
         return 2
 
 
-def _phi_names(system: System) -> tuple[list[int], list[str]]:
-    """The equations of Φ and the configuration variables (multipliers left out)."""
-    from .numeric import PHI_KINDS
-    phi = [i for i, e in enumerate(system.equations)
-           if e.kind in PHI_KINDS and e.relation == "="]
-    q = [v.name for v in system.variables if v.kind not in ("multiplier", "aux")]
-    return phi, q
-
-
 def _values(system: System) -> dict:
     """The constants as 30-digit floats, to substitute into expressions."""
     from .numeric import _float
@@ -128,7 +119,8 @@ class Geometry:
         drawing = mech.drawing
         values = _values(system)
         eliminated = {sympy.Symbol(n): e for n, e in system.eliminated}
-        _, q = _phi_names(system)
+        from .numeric import phi_indices
+        _, q = phi_indices(system)
         exprs: list = []
 
         def slot(e) -> int:
@@ -194,9 +186,9 @@ class PhiCheck:
     """Φ at a configuration, with the size of each equation's terms for a relative test."""
 
     def __init__(self, system: System):
-        from .numeric import NumericSystem
+        from .numeric import NumericSystem, phi_indices
         self.system = system
-        self.phi, self.q = _phi_names(system)
+        self.phi, self.q = phi_indices(system)
         self.num = NumericSystem.from_system(system, equations=self.phi, variables=self.q)
         values = _values(system)
         syms = [sympy.Symbol(n) for n in self.q]

@@ -112,6 +112,11 @@ EQUATION_KINDS = {
     "limit_range": "range of a limit not at a bound (a face system; not part of Phi)",
 }
 
+#: The kinds of the equations of Φ; the others (the rank pass's "rank" and "norm", the
+#: cuik target's "aux", "section", "limit_range") are not differentiated and get no
+#: multiplier.
+PHI_KINDS = ("kinematic", "circle", "limit_def", "limit_slack", "limit_face")
+
 
 @dataclass(frozen=True)
 class Equation:

@@ -28,10 +28,7 @@ import numpy as np
 import sympy
 
 from .errors import MbslError
-from .ir import System
-
-#: Equation kinds that belong to Φ (the rank pass appends "rank" and "norm").
-PHI_KINDS = ("kinematic", "circle", "limit_def", "limit_slack", "limit_face")
+from .ir import PHI_KINDS, System
 
 LARGE = 60  # variables: above, trace's walk reuses LU factors across steps (chord steps)
 RESIDUAL = 1e-10  # a point is on the solution set when max |F| is below this

@@ -29,7 +29,7 @@ from sympy.printing.str import StrPrinter
 from .. import __version__
 from ..algebra import expand, split_term
 from ..errors import MbslError
-from ..ir import System
+from ..ir import PHI_KINDS, System
 from ..passes import monomials
 from .base import (Target, TargetOptions, bound_text, decimal, outward, render_template,
                    suffixed_names)
@@ -310,7 +310,7 @@ def _equation_groups(system: System, printer: CuikPrinter):
     phi_index = {}
     k = 0
     for i, e in enumerate(system.equations):
-        if e.kind not in ("rank", "norm", "aux", "section", "limit_range"):
+        if e.kind in PHI_KINDS:
             k += 1
             phi_index[i] = k
     # CUIK reads [SYSTEM EQS], [COORD EQS], [DUMMY EQS] in this order, each once:
